@@ -1,0 +1,11 @@
+"""Test configuration: every test runs on Warp's CPU device."""
+
+import os
+
+os.environ.setdefault("HELOM_DEVICE", "cpu")
+
+import warp as wp  # noqa: E402
+
+wp.config.quiet = True
+wp.init()
+wp.set_device("cpu")
