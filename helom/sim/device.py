@@ -1,0 +1,34 @@
+"""Device selection shared by Warp and torch."""
+
+from __future__ import annotations
+
+import warp as wp
+
+
+class DeviceError(RuntimeError):
+    """The requested compute device does not exist on this machine."""
+
+
+def resolve_device(name: str) -> str:
+    """Map 'cpu' / 'cuda' / 'cuda:N' to a Warp device name, or raise a plain-language error."""
+    wp.init()
+    name = name.strip().lower()
+    if name == "cpu":
+        return "cpu"
+    if name == "cuda" or name.startswith("cuda:"):
+        n = wp.get_cuda_device_count()
+        if n == 0:
+            raise DeviceError(
+                f"--device {name} was requested but this machine has no CUDA GPU that Warp can use "
+                "(wp.get_cuda_device_count() == 0). Use --device cpu, or run on a machine with an NVIDIA GPU."
+            )
+        idx = 0 if name == "cuda" else int(name.split(":", 1)[1])
+        if idx >= n:
+            raise DeviceError(f"--device {name}: only {n} CUDA device(s) exist (cuda:0..cuda:{n - 1})")
+        return f"cuda:{idx}"
+    raise DeviceError(f"--device {name!r}: expected 'cpu', 'cuda' or 'cuda:N'")
+
+
+def torch_device(warp_device: str) -> str:
+    """The torch device string for a Warp device name ('cpu' or 'cuda:N')."""
+    return "cpu" if warp_device == "cpu" else warp_device
