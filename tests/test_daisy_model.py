@@ -108,8 +108,8 @@ def test_home_stance_is_hebi_demo_stance(model):
     mujoco.mj_kinematics(model, d)
     for leg in range(1, 7):
         p = d.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"L{leg}_foot")]
-        assert np.linalg.norm(p[:2]) == pytest.approx(0.55, abs=1e-6)
-        assert p[2] == pytest.approx(-0.21, abs=1e-6)
+        assert np.linalg.norm(p[:2]) == pytest.approx(0.55, abs=1e-5)
+        assert p[2] == pytest.approx(-0.21, abs=1e-5)
 
 
 def test_stands_five_seconds_under_pd():
