@@ -25,9 +25,15 @@ Torsional / rolling friction ([..., 1:]) keep the model's values. Note MuJoCo co
 of two geoms in contact by the element-wise max (unless `priority` differs), so the object-ground
 contact uses max(object friction, ground friction).
 
-`apply_object_batch(m, arrays)` writes them into a mujoco_warp Model. The derived fields
+`apply_object_batch(m, arrays)` writes them into a mujoco_warp Model; do it before the first step
+(mujoco_warp specializes some kernels on whether a field is batched). The derived fields
 (rbound, aabb, subtreemass, invweight0) are computed here in closed form so that no `set_const`
 call is needed; `tests/objects` checks them against `mujoco.mj_setConst`.
+
+For plain MuJoCo (copying one world's row into an MjModel) two compile-time facts matter: the object
+body must be compiled with `simple="false"` (MjsBody.simple = False), since a COM offset breaks
+MuJoCo's "inertia frame = body frame" shortcut, and the nominal geom sizes should be the largest
+sampled ones, since plain MuJoCo's broadphase uses the body bounding volumes of the compiled sizes.
 """
 
 from __future__ import annotations
@@ -42,9 +48,13 @@ class ObjectSceneError(ValueError):
     """The model does not have the object body / geoms the batch expects."""
 
 
-def _check_ids(mjm: mujoco.MjModel, body_id: int, box_geom_id: int, cylinder_geom_id: int, ground: int | None):
+def _check_ids(
+    mjm: mujoco.MjModel, body_id: int, box_geom_id: int, cylinder_geom_id: int, ground: int | None
+):
     if not 0 < body_id < mjm.nbody:
-        raise ObjectSceneError(f"object_batch_arrays: body_id {body_id} is not a body of the model (nbody={mjm.nbody})")
+        raise ObjectSceneError(
+            f"object_batch_arrays: body_id {body_id} is not a body of the model (nbody={mjm.nbody})"
+        )
     for name, gid, gtype in (
         ("box_geom_id", box_geom_id, mujoco.mjtGeom.mjGEOM_BOX),
         ("cylinder_geom_id", cylinder_geom_id, mujoco.mjtGeom.mjGEOM_CYLINDER),
@@ -52,11 +62,15 @@ def _check_ids(mjm: mujoco.MjModel, body_id: int, box_geom_id: int, cylinder_geo
         if not 0 <= gid < mjm.ngeom:
             raise ObjectSceneError(f"object_batch_arrays: {name} {gid} is not a geom of the model")
         if mjm.geom_type[gid] != gtype:
-            raise ObjectSceneError(f"object_batch_arrays: {name} {gid} has type {mjm.geom_type[gid]}, expected {gtype}")
+            raise ObjectSceneError(
+                f"object_batch_arrays: {name} {gid} has type {mjm.geom_type[gid]}, expected {gtype}"
+            )
         if mjm.geom_bodyid[gid] != body_id:
             raise ObjectSceneError(f"object_batch_arrays: {name} {gid} is not on body {body_id}")
         if np.any(mjm.geom_pos[gid] != 0) or np.any(mjm.geom_quat[gid] != [1, 0, 0, 0]):
-            raise ObjectSceneError(f"object_batch_arrays: {name} {gid} must sit at the body origin, unrotated")
+            raise ObjectSceneError(
+                f"object_batch_arrays: {name} {gid} must sit at the body origin, unrotated"
+            )
     if ground is not None and not 0 <= ground < mjm.ngeom:
         raise ObjectSceneError(f"object_batch_arrays: ground_geom_id {ground} is not a geom of the model")
 
@@ -78,7 +92,11 @@ def _free_root_dof(mjm: mujoco.MjModel, body_id: int) -> int | None:
 def _skew(c: np.ndarray) -> np.ndarray:
     z = np.zeros(c.shape[0])
     return np.stack(
-        [np.stack([z, -c[:, 2], c[:, 1]], -1), np.stack([c[:, 2], z, -c[:, 0]], -1), np.stack([-c[:, 1], c[:, 0], z], -1)],
+        [
+            np.stack([z, -c[:, 2], c[:, 1]], -1),
+            np.stack([c[:, 2], z, -c[:, 0]], -1),
+            np.stack([-c[:, 1], c[:, 0], z], -1),
+        ],
         -2,
     )
 
@@ -191,6 +209,8 @@ def apply_object_batch(m, arrays: dict[str, np.ndarray]) -> None:
         if cur.shape == arr.shape[: cur.ndim] and cur.shape[0] == arr.shape[0]:
             cur.assign(arr.astype(np.float32))
             continue
-        new = wp.array(arr.astype(np.float32), dtype=cur.dtype, shape=arr.shape[: cur.ndim], device=cur.device)
+        new = wp.array(
+            arr.astype(np.float32), dtype=cur.dtype, shape=arr.shape[: cur.ndim], device=cur.device
+        )
         new._is_batched = True  # as mujoco_warp.put_model marks its own batched fields
         setattr(m, name, new)

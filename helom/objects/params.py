@@ -48,10 +48,16 @@ class ObjectRanges:
 
     def validate(self) -> None:
         if not 0.0 <= self.cylinder_fraction <= 1.0:
-            raise ValueError(f"ObjectRanges.cylinder_fraction: expected in [0, 1], got {self.cylinder_fraction}")
+            raise ValueError(
+                f"ObjectRanges.cylinder_fraction: expected in [0, 1], got {self.cylinder_fraction}"
+            )
         if len(self.com_offset) != 3:
             raise ValueError(f"ObjectRanges.com_offset: expected 3 (low, high) pairs, got {self.com_offset}")
-        pairs = [(f.name, getattr(self, f.name)) for f in fields(self) if f.name not in ("com_offset", "cylinder_fraction")]
+        pairs = [
+            (f.name, getattr(self, f.name))
+            for f in fields(self)
+            if f.name not in ("com_offset", "cylinder_fraction")
+        ]
         pairs += [(f"com_offset[{i}]", r) for i, r in enumerate(self.com_offset)]
         for name, (lo, hi) in pairs:
             if not lo <= hi:
@@ -89,14 +95,20 @@ class ObjectParams:
 
     @staticmethod
     def concatenate(parts: list[ObjectParams]) -> ObjectParams:
-        return ObjectParams(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(ObjectParams)})
+        return ObjectParams(
+            **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(ObjectParams)}
+        )
 
 
 def box_inertia(mass: np.ndarray, size: np.ndarray) -> np.ndarray:
     """Central principal inertia (n, 3) of solid boxes with full extents `size` (n, 3)."""
     mass = np.asarray(mass, dtype=np.float64)[..., None]
     sq = np.asarray(size, dtype=np.float64) ** 2
-    return mass / 12.0 * np.stack([sq[..., 1] + sq[..., 2], sq[..., 0] + sq[..., 2], sq[..., 0] + sq[..., 1]], -1)
+    return (
+        mass
+        / 12.0
+        * np.stack([sq[..., 1] + sq[..., 2], sq[..., 0] + sq[..., 2], sq[..., 0] + sq[..., 1]], -1)
+    )
 
 
 def cylinder_inertia(mass: np.ndarray, radius: np.ndarray, height: np.ndarray) -> np.ndarray:
