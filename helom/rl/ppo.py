@@ -1,0 +1,309 @@
+"""Clipped PPO with value clipping, entropy bonus, adaptive-KL learning rate and several critics, plus
+the optional L2C2 smoothness loss `L_smooth` (Planner) and the jointly trained DreamWaQ estimator
+(Controller).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .config import EstimatorConfig, L2C2Config, PPOConfig
+from .estimator import DreamWaQEstimator
+from .models import ActorCritic, gaussian_entropy, gaussian_kl, gaussian_log_prob
+from .storage import RolloutStorage, normalize_per_critic
+
+
+def _masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    w = valid.to(x.dtype)
+    return (x * w).sum() / w.sum().clamp(min=1.0)
+
+
+def l2c2_smoothness_loss(
+    model: ActorCritic,
+    obs: dict[str, torch.Tensor],
+    next_obs: dict[str, torch.Tensor],
+    valid: torch.Tensor,
+    lambda_pi: float,
+    lambda_V: float,
+    actor_extra: torch.Tensor | None = None,
+    u: torch.Tensor | None = None,
+    mean: torch.Tensor | None = None,
+    values: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """L2C2 smoothness loss of the paper (Sec. III-C-2):
+    L_smooth = lambda_pi D(pi(s_t), pi(s_bar)) + lambda_V sum_i D(V_phi_i(s_t), V_phi_i(s_bar)).
+
+    s_bar = s_t + u (s_{t+1} - s_t), u ~ U(0, 1) per sample, the same u for the actor's and the critics'
+    observations. D is the squared Euclidean distance of the action means / the squared value difference.
+    Samples whose s_{t+1} starts a new episode (`valid` False) are excluded. The estimator input (if any) is
+    held at its step-t value: the virtual state perturbs the observation only.
+    `mean`/`values` at s_t may be passed when already computed. Returns (L_smooth, D_pi mean, D_V mean).
+    """
+    a_key = model.actor_obs_key
+    B = obs[a_key].shape[0]
+    if u is None:
+        u = torch.rand(B, 1, device=obs[a_key].device)
+    bar = {k: obs[k] + u * (next_obs[k] - obs[k]) for k in model.obs_keys}
+    if mean is None:
+        mean = model.action_mean(obs[a_key], actor_extra)
+    if values is None:
+        values = model.values(obs)
+    mean_bar = model.action_mean(bar[a_key], actor_extra)
+    values_bar = model.values(bar)
+    D_pi = _masked_mean((mean - mean_bar).square().sum(-1), valid)
+    D_V = _masked_mean((values - values_bar).square().sum(-1), valid)
+    L_smooth = lambda_pi * D_pi + lambda_V * D_V
+    return L_smooth, D_pi, D_V
+
+
+class PPO:
+    """Owns the actor-critic, the optional estimator, their optimizers and the rollout storage."""
+
+    def __init__(
+        self,
+        actor_critic: ActorCritic,
+        cfg: PPOConfig,
+        l2c2: L2C2Config | None = None,
+        estimator: DreamWaQEstimator | None = None,
+        estimator_cfg: EstimatorConfig | None = None,
+        estimator_target_key: str = "estimator_target",
+    ) -> None:
+        self.actor_critic = actor_critic
+        self.cfg = cfg
+        self.l2c2 = l2c2 if l2c2 is not None else L2C2Config()
+        self.estimator = estimator
+        self.estimator_cfg = estimator_cfg if estimator_cfg is not None else EstimatorConfig()
+        self.estimator_target_key = estimator_target_key
+        self.learning_rate = cfg.learning_rate
+        self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=cfg.learning_rate)
+        self.estimator_optimizer = (
+            torch.optim.Adam(estimator.parameters(), lr=self.estimator_cfg.learning_rate)
+            if estimator is not None
+            else None
+        )
+        weights = [c.advantage_weight for c in actor_critic.critic_specs]
+        self.advantage_weights = torch.tensor(weights, device=next(actor_critic.parameters()).device)
+        self.storage: RolloutStorage | None = None
+
+    @property
+    def device(self) -> torch.device:
+        return self.advantage_weights.device
+
+    def init_storage(self, num_envs: int, num_steps: int, obs_dims: dict[str, int], num_actions: int) -> None:
+        """obs_dims: sizes of the keys the model (and the estimator target) reads."""
+        keys = list(self.actor_critic.obs_keys)
+        hist = None
+        extra = 0
+        if self.estimator is not None:
+            keys.append(self.estimator_target_key)
+            hist = (self.estimator.history_length, self.estimator.obs_dim)
+            extra = self.estimator.output_dim
+        self.storage = RolloutStorage(
+            num_envs,
+            num_steps,
+            {k: obs_dims[k] for k in dict.fromkeys(keys)},
+            num_actions,
+            self.actor_critic.num_critics,
+            self.device,
+            extra_dim=extra,
+            history_shape=hist,
+        )
+
+    # ----------------------------------------------------------------------------------------- rollout
+    def estimator_input(self, history: torch.Tensor) -> torch.Tensor:
+        """Normalize a raw history (B, H, D) with the actor's observation statistics."""
+        return self.actor_critic.normalize(self.actor_critic.actor_obs_key, history)
+
+    def actor_extra(self, history: torch.Tensor | None) -> torch.Tensor | None:
+        if self.estimator is None:
+            return None
+        if history is None:
+            raise ValueError("PPO: the estimator is enabled, so act() needs the observation history")
+        return self.estimator(self.estimator_input(history)).detach()
+
+    def act(self, obs: dict[str, torch.Tensor], history: torch.Tensor | None = None) -> torch.Tensor:
+        """Sample actions for raw obs (and raw history when the estimator is on); records the step."""
+        ac = self.actor_critic
+        extra = self.actor_extra(history)
+        mean = ac.action_mean(obs[ac.actor_obs_key], extra)
+        std = ac.actor.std.expand_as(mean)
+        actions = mean + std * torch.randn_like(mean)
+        log_prob = gaussian_log_prob(actions, mean, ac.actor.log_std)
+        values = ac.values(obs)
+        self.storage.add_policy_step(obs, actions, log_prob, mean, std, values, extra, history)
+        return actions
+
+    def act_inference(
+        self, obs: dict[str, torch.Tensor], history: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Deterministic action (the mean), as exported."""
+        ac = self.actor_critic
+        return ac.action_mean(obs[ac.actor_obs_key], self.actor_extra(history))
+
+    def process_env_step(
+        self, rewards: torch.Tensor, dones: torch.Tensor, time_outs: torch.Tensor | None = None
+    ) -> None:
+        """rewards (N,) or (N, K); dones (N,) bool; time_outs (N,) bool.
+
+        On a time-out the episode is cut, not ended: bootstrap with gamma * V(s_t) (rsl_rl's approximation of
+        V(s_{t+1}), whose observation the auto-reset already replaced).
+        """
+        st = self.storage
+        K = self.actor_critic.num_critics
+        if rewards.dim() == 1:
+            rewards = rewards.unsqueeze(-1)
+        if rewards.shape != (st.num_envs, K):
+            raise ValueError(
+                f"PPO: rewards must be ({st.num_envs},) or ({st.num_envs}, {K}) for {K} critic(s) "
+                f"{self.actor_critic.critic_names}, got {tuple(rewards.shape)}"
+            )
+        rewards = rewards.to(torch.float32)
+        if time_outs is not None:
+            rewards = rewards + self.cfg.gamma * st.values[st.step] * time_outs.view(-1, 1).to(rewards.dtype)
+        st.add_env_step(rewards, dones.bool())
+
+    def compute_returns(self, last_obs: dict[str, torch.Tensor]) -> None:
+        st = self.storage
+        st.set_last_obs(last_obs)
+        last_values = self.actor_critic.values(last_obs)
+        st.compute_returns(
+            last_values, self.cfg.gamma, self.cfg.lam, not self.cfg.normalize_advantage_per_mini_batch
+        )
+
+    # ------------------------------------------------------------------------------------------ update
+    def update(self) -> dict[str, float]:
+        """PPO epochs over the rollout, estimator steps on the same mini-batches, then normalizer update."""
+        cfg = self.cfg
+        ac = self.actor_critic
+        st = self.storage
+        a_key = ac.actor_obs_key
+        sums: dict[str, torch.Tensor] = {}
+
+        def acc(name: str, value: torch.Tensor) -> None:
+            v = value.detach()
+            sums[name] = sums[name] + v if name in sums else v
+
+        n_updates = 0
+        for batch in st.mini_batch_generator(cfg.num_mini_batches, cfg.num_learning_epochs):
+            adv = batch.advantages
+            if cfg.normalize_advantage_per_mini_batch:
+                adv = normalize_per_critic(adv)
+            advantage = (adv * self.advantage_weights).sum(-1)
+
+            mean = ac.action_mean(batch.obs[a_key], batch.actor_extra)
+            log_std = ac.actor.log_std
+            std = log_std.exp().expand_as(mean)
+            log_prob = gaussian_log_prob(batch.actions, mean, log_std)
+            entropy = gaussian_entropy(log_std, mean.shape[:-1])
+            values = ac.values(batch.obs)
+
+            with torch.no_grad():
+                kl_mean = gaussian_kl(batch.old_mean, batch.old_std, mean, std).mean()
+            if cfg.schedule == "adaptive" and cfg.desired_kl > 0:
+                # One host sync per mini-batch, as in rsl_rl: the learning rate is a Python float.
+                kl = kl_mean.item()
+                if kl > cfg.desired_kl * 2.0:
+                    self.learning_rate = max(cfg.min_learning_rate, self.learning_rate / 1.5)
+                elif 0.0 < kl < cfg.desired_kl / 2.0:
+                    self.learning_rate = min(cfg.max_learning_rate, self.learning_rate * 1.5)
+                for g in self.optimizer.param_groups:
+                    g["lr"] = self.learning_rate
+
+            ratio = torch.exp(log_prob - batch.old_log_prob)
+            surrogate = -advantage * ratio
+            surrogate_clipped = -advantage * ratio.clamp(1.0 - cfg.clip_param, 1.0 + cfg.clip_param)
+            surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
+
+            if cfg.use_clipped_value_loss:
+                v_clipped = batch.values + (values - batch.values).clamp(-cfg.clip_param, cfg.clip_param)
+                per_critic = torch.max(
+                    (values - batch.returns).square(), (v_clipped - batch.returns).square()
+                )
+            else:
+                per_critic = (values - batch.returns).square()
+            value_losses = per_critic.mean(0)  # (K,)
+            value_loss = value_losses.sum()
+
+            loss = surrogate_loss + cfg.value_loss_coef * value_loss - cfg.entropy_coef * entropy.mean()
+
+            if self.l2c2.enabled:
+                L_smooth, D_pi, D_V = l2c2_smoothness_loss(
+                    ac,
+                    batch.obs,
+                    batch.next_obs,
+                    ~batch.dones,
+                    self.l2c2.lambda_pi,
+                    self.l2c2.lambda_V,
+                    actor_extra=batch.actor_extra,
+                    mean=mean,
+                    values=values,
+                )
+                loss = loss + L_smooth
+                acc("L_smooth", L_smooth)
+                acc("L_smooth_pi", D_pi)
+                acc("L_smooth_V", D_V)
+
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(ac.actor.parameters(), cfg.max_grad_norm)
+            nn.utils.clip_grad_norm_(ac.critics.parameters(), cfg.max_grad_norm)
+            self.optimizer.step()
+
+            acc("surrogate", surrogate_loss)
+            acc("value", value_loss)
+            for name, vl in zip(ac.critic_names, value_losses, strict=True):
+                acc(f"value_{name}", vl)
+            acc("entropy", entropy.mean())
+            acc("kl", kl_mean)
+
+            if self.estimator is not None:
+                est = self.estimator.loss(
+                    self.estimator_input(batch.history),
+                    ac.normalize(a_key, batch.next_obs[a_key]),
+                    batch.obs[self.estimator_target_key],
+                    ~batch.dones,
+                )
+                self.estimator_optimizer.zero_grad(set_to_none=True)
+                est["estimator"].backward()
+                nn.utils.clip_grad_norm_(self.estimator.parameters(), self.estimator_cfg.max_grad_norm)
+                self.estimator_optimizer.step()
+                for k, v in est.items():
+                    acc(k, v)
+            n_updates += 1
+
+        # Statistics change only here, after the update, so the rollout and the update above saw the same
+        # normalization and the PPO ratio is exact.
+        ac.update_normalizers({k: v[: st.num_steps] for k, v in st.obs.items()})
+        st.clear()
+        names = list(sums)
+        means = (torch.stack([sums[k] for k in names]) / n_updates).tolist()
+        out = dict(zip(names, means, strict=True))
+        out["learning_rate"] = self.learning_rate
+        return out
+
+    # ----------------------------------------------------------------------------------- checkpointing
+    def state_dict(self) -> dict:
+        sd = {
+            "actor_critic": self.actor_critic.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "learning_rate": self.learning_rate,
+        }
+        if self.estimator is not None:
+            sd["estimator"] = self.estimator.state_dict()
+            sd["estimator_optimizer"] = self.estimator_optimizer.state_dict()
+        return sd
+
+    def load_state_dict(self, sd: dict, load_optimizer: bool = True) -> None:
+        self.actor_critic.load_state_dict(sd["actor_critic"])
+        if self.estimator is not None:
+            if "estimator" not in sd:
+                raise KeyError("PPO.load_state_dict: the estimator is enabled but the checkpoint has none")
+            self.estimator.load_state_dict(sd["estimator"])
+        if load_optimizer:
+            self.optimizer.load_state_dict(sd["optimizer"])
+            self.learning_rate = sd["learning_rate"]
+            for g in self.optimizer.param_groups:
+                g["lr"] = self.learning_rate
+            if self.estimator is not None:
+                self.estimator_optimizer.load_state_dict(sd["estimator_optimizer"])
