@@ -6,6 +6,6 @@ os.environ.setdefault("HELOM_DEVICE", "cpu")
 
 import warp as wp  # noqa: E402
 
-wp.config.quiet = True
+wp.config.log_level = wp.LOG_WARNING
 wp.init()
 wp.set_device("cpu")

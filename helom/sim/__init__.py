@@ -4,5 +4,6 @@ import os
 
 import warp as wp
 
-# Warp prints a line per compiled module; keep logs readable unless asked otherwise.
-wp.config.quiet = os.environ.get("HELOM_WARP_VERBOSE", "0") != "1"
+# Warp logs a line per compiled module at INFO level; keep logs readable unless asked otherwise.
+if os.environ.get("HELOM_WARP_VERBOSE", "0") != "1":
+    wp.config.log_level = wp.LOG_WARNING

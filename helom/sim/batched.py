@@ -93,8 +93,8 @@ class BatchedSim:
         batch = RANDOMIZED_FIELDS + (OBJECT_FIELDS if cfg.scene.with_object else ())
         with wp.ScopedDevice(self.device):
             self.m = mjw.put_model(mjm, batch_sizes={f: cfg.nworld for f in batch})
-            # The line search reaching its cap is routine at rest (tiny gradients); don't print it.
-            self.m.opt.warn_overflow &= ~int(mjw.OverflowType.LS_ITERATIONS)
+            # Solver and line-search iteration caps are routine (we cap them for speed); do not print them.
+            self.m.opt.warn_overflow &= ~int(mjw.OverflowType.LS_ITERATIONS | mjw.OverflowType.ITERATIONS)
             self.d = mjw.put_data(mjm, mjd, nworld=cfg.nworld, nconmax=cfg.nconmax, njmax=cfg.njmax)
             self.home_qpos = wp.array(mjm.key_qpos[self.home_key][None], dtype=float)
             self.home_ctrl = wp.array(mjm.key_ctrl[self.home_key][None], dtype=float)
