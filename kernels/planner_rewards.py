@@ -170,11 +170,6 @@ def lambda_push(theta_z: float, sigma_2: float) -> float:
 
 
 @wp.func
-def _object_pos(qpos: wp.array2d[float], worldid: int, adr: int) -> wp.vec3:
-    return wp.vec3(qpos[worldid, adr], qpos[worldid, adr + 1], qpos[worldid, adr + 2])
-
-
-@wp.func
 def _target_delta_xy(qpos: wp.array2d[float], target: wp.array2d[float], worldid: int, adr: int) -> wp.vec2:
     """p_tar - p_obj in the world xy plane."""
     return wp.vec2(target[worldid, 0] - qpos[worldid, adr], target[worldid, 1] - qpos[worldid, adr + 1])
