@@ -85,6 +85,8 @@ class ControllerEnvConfig:
     """Constraint rows allocated per world."""
     overflow_check_every: int = 50
     """Check the simulator's buffers every N steps (one host sync)."""
+    external_commands: bool = False
+    """Commands come from outside (the Planner writes `commands.command`); no sampling or resampling."""
 
 
 class ControllerEnv:
@@ -173,7 +175,8 @@ class ControllerEnv:
             mask = self.termination.done
             mask.fill_(1)
             self._reset_worlds(mask)
-            self.commands.resample(mask)
+            if not self.cfg.external_commands:
+                self.commands.resample(mask)
             self._observe()
         return self._obs_dict()
 
@@ -215,7 +218,8 @@ class ControllerEnv:
         wp.launch(K.finish_episodes, dim=n, inputs=[done, self.reward.episode_sum],
                   outputs=[self.episode_step, self.finished_sum, self.finished_len, self.last_action])
         self._reset_worlds(done)
-        self.commands.step(done)
+        if not self.cfg.external_commands:
+            self.commands.step(done)
         self._observe()
 
     def _reset_worlds(self, mask: wp.array) -> None:
@@ -230,6 +234,11 @@ class ControllerEnv:
         if self.cfg.domain_rand:
             self.randomizer.randomize(mask)
         self.reward.reset(mask, sim.d.qvel)
+
+    def observe(self) -> None:
+        """Recompute the observations from the current state (e.g. after an external command change)."""
+        with wp.ScopedDevice(self.sim.device):
+            self._observe()
 
     def _observe(self) -> None:
         d = self.sim.d
