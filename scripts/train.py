@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -38,6 +39,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--save-interval", type=int, default=50)
     p.add_argument("--steps-per-env", type=int, default=24)
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar (console lines only)")
+    p.add_argument("--max-minutes", type=float, default=None,
+                   help="stop (with a checkpoint) once this much wall time has passed, even before --iterations")
     p.add_argument("--controller", type=Path, default=None, help="planner stage: frozen controller checkpoint")
     p.add_argument("--no-curriculum", action="store_true", help="planner ablation: w/o curriculum")
     p.add_argument("--no-turn-reward", action="store_true", help="planner ablation: w/o r_obj_turn (key reward)")
@@ -68,10 +71,27 @@ def main(argv: list[str] | None = None) -> None:
         runner.load(a.resume, resume=True)
         print(f"resumed from {a.resume} at iteration {runner.iteration}")
     print(f"training {a.stage}: {num_envs} envs on {device}, {iterations} iterations -> {log_dir}")
-    runner.learn(iterations)
+    learn(runner, iterations, a.max_minutes, a.save_interval)
     paths = runner.export(log_dir / "export")
     print("exported:", ", ".join(str(p) for p in paths.values()))
     print(f"training curves: {log_dir / 'training_curves.png'}")
+
+
+def learn(runner, iterations: int, max_minutes: float | None, chunk: int) -> None:
+    """Run `iterations` PPO iterations, in chunks so that a wall-time budget ends with a checkpoint."""
+    if max_minutes is None:
+        runner.learn(iterations)
+        return
+    t0, done = time.monotonic(), 0
+    while done < iterations:
+        n = min(chunk, iterations - done)
+        runner.learn(n)
+        done += n
+        spent = (time.monotonic() - t0) / 60
+        per_chunk = spent / (done / chunk)
+        if spent + per_chunk > max_minutes:
+            print(f"stopping after {done} iterations: {spent:.1f} of {max_minutes} minutes used")
+            break
 
 
 def build_controller(device: str, num_envs: int, a: argparse.Namespace, log_dir: Path):

@@ -3,5 +3,5 @@
 set -euo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
-python scripts/bench_sim.py --device cuda --nworld 1024 4096 16384 --out "$OUT/bench_sim.jsonl"
-python scripts/bench_env.py --device cuda --num-envs 4096 16384 --out "$OUT/bench_env.jsonl"
+python scripts/bench_sim.py --device cuda --nworld 1024 4096 16384 --out "$OUT/bench.jsonl"
+python scripts/bench_env.py --device cuda --num-envs 4096 16384 --out "$OUT/bench.jsonl"

@@ -1,0 +1,82 @@
+"""Controller task on Warp's CPU device: observation layout, rewards, resets, exact state restore."""
+
+import numpy as np
+import pytest
+import torch
+
+from helom.envs.controller import ControllerEnv, ControllerEnvConfig
+from kernels.rewards import REWARD_TERMS
+
+
+@pytest.fixture(scope="module")
+def env() -> ControllerEnv:
+    return ControllerEnv(ControllerEnvConfig(num_envs=4, seed=3))
+
+
+def test_observation_layout(env):
+    obs = env.reset()
+    assert obs["policy"].shape == (4, 69)
+    assert obs["critic"].shape == (4, env.obs_dims["critic"])
+    assert obs["estimator_target"].shape == (4, 3)
+    # at reset: no previous action, gravity straight down in the base frame (yaw only), command in place
+    p = obs["policy"]
+    torch.testing.assert_close(p[:, 3:6], torch.tensor([0.0, 0.0, -1.0]).expand(4, 3), atol=1e-5, rtol=0)
+    assert torch.all(p[:, 42:60] == 0)
+    torch.testing.assert_close(p[:, 60:69], env.commands.command_torch)
+    # joint positions relative to default: the home sag under gravity plus the reset noise (0.05 rad)
+    sag = env.sim.mjm.key_qpos[0][env.joint_qposadr] - env.default_joint_pos
+    assert (p[:, 6:24] - torch.as_tensor(sag, dtype=torch.float32)).abs().max() <= 0.05 + 1e-6
+
+
+def test_step_rewards_and_episode_sums(env):
+    env.reset()
+    zeros = torch.zeros(4, 18)
+    total = torch.zeros(4)
+    for _ in range(10):
+        obs, rew, done, extras = env.step(zeros)
+        assert torch.isfinite(rew).all() and not done.any()
+        total += rew
+    # the episode sums are the dt-weighted terms; their row sum is the summed reward
+    torch.testing.assert_close(env.reward.episode_sum_torch.sum(1), total, atol=1e-5, rtol=1e-4)
+    assert set(extras["episode"]) == set(REWARD_TERMS)
+    # standing still with default targets: orientation and vertical-velocity penalties are tiny
+    col = REWARD_TERMS.index("r_orientation")
+    assert env.reward.terms_torch[:, col].abs().max() < 0.01
+
+
+def test_fall_terminates_and_resets(env):
+    env.reset()
+    qpos = env.sim.t.qpos
+    qpos[1, 2] = 0.05  # world 1: base on the ground
+    obs, rew, done, extras = env.step(torch.zeros(4, 18))
+    assert done.tolist() == [False, True, False, False]
+    assert not extras["time_outs"].any()
+    assert len(extras["episode"]["r_orientation"]) == 1
+    assert env.sim.t.qpos[1, 2] > 0.15  # reset to the home height
+    assert env.episode_step.numpy()[1] == 0
+
+
+def test_state_dict_round_trip(env):
+    env.reset()
+    for _ in range(3):
+        env.step(torch.randn(4, 18) * 0.3)
+    state = env.state_dict()
+    a = torch.randn(4, 18) * 0.3
+    ref = [env.step(a)[0]["policy"].clone() for _ in range(3)]
+    env.load_state_dict(state)
+    again = [env.step(a)[0]["policy"].clone() for _ in range(3)]
+    for x, y in zip(ref, again, strict=True):
+        torch.testing.assert_close(x, y)
+
+
+def test_external_commands_are_kept():
+    env = ControllerEnv(ControllerEnvConfig(num_envs=2, external_commands=True, domain_rand=False))
+    env.reset()
+    cmd = torch.tensor([0.3, 0.0, 0.1, *env.default_foot_pos[0], *env.default_foot_pos[1]])
+    env.commands.command_torch[:] = cmd
+    env.observe()
+    for _ in range(3):
+        obs, *_ = env.step(torch.zeros(2, 18))
+    torch.testing.assert_close(env.commands.command_torch, cmd.expand(2, 9))
+    torch.testing.assert_close(obs["policy"][:, 60:69], cmd.expand(2, 9))
+    np.testing.assert_allclose(env.default_foot_pos[0, 1], -env.default_foot_pos[1, 1], atol=1e-6)
