@@ -1,0 +1,112 @@
+"""Controller tracking errors over the paper's Table II command ranges, printed like Table II.
+
+    python scripts/eval_tracking.py --policy assets/checkpoints/controller/export/policy.pt --device cuda
+
+For each row one command component is drawn uniformly in the row's range (every other command at its
+default: zero velocity, feet at their default positions), held for `--hold` seconds and redrawn; the
+error e = command - measured is recorded at every control step after a `--settle` second transient
+following each redraw. Velocities are in the base frame; feet in the base frame. The foot rows command
+the left front foot: x as an absolute base-frame position (its default x is 0.476 m, so the range is
+default + [0, 0.25]), y and z as offsets from its default (the paper gives no default for y; an absolute
+y in [-0.3, 0.3] would put the left foot across the right one). Prints
+mean |e| [min e, max e] per row beside the paper's HeLoM column (simulation here, hardware there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from helom.envs.controller import ControllerEnv, ControllerEnvConfig  # noqa: E402
+from helom.envs.policy_driver import PolicyDriver  # noqa: E402
+from helom.sim.device import DeviceError, resolve_device  # noqa: E402
+
+# (metric, range label, command column, absolute range or offset range, paper HeLoM mean|e|)
+ROWS = (
+    ("Linear velocity", "[-0.2, 0.2] m/s", 0, (-0.2, 0.2), "offset", 0.035),
+    ("Linear velocity", "[-0.4, 0.4] m/s", 0, (-0.4, 0.4), "offset", 0.044),
+    ("Angular velocity", "[-0.50, 0.50] rad/s", 2, (-0.5, 0.5), "offset", 0.105),
+    ("Angular velocity", "[-0.75, 0.75] rad/s", 2, (-0.75, 0.75), "offset", 0.128),
+    ("Foot tracking", "x [0.475, 0.725] m", 3, (0.475, 0.725), "absolute", 0.022),
+    ("Foot tracking", "y [-0.300, 0.300] m", 4, (-0.3, 0.3), "offset", 0.010),
+    ("Foot tracking", "z [-0.075, 0.075] m", 5, (-0.075, 0.075), "offset", 0.008),
+)
+
+
+def measured(env: ControllerEnv, col: int) -> torch.Tensor:
+    """The measured quantity that command column `col` asks for, (N,)."""
+    if col in (0, 1):
+        return env.priv.priv_torch[:, col]  # base-frame linear velocity
+    if col == 2:
+        return env.sim.t.qvel[:, env.base_dofadr + 5]  # yaw rate in the base frame
+    foot, axis = divmod(col - 3, 3)
+    return env.feet.foot_pos_torch[:, foot, axis]
+
+
+def evaluate_row(env: ControllerEnv, driver: PolicyDriver, col: int, rng: tuple[float, float], mode: str,
+                 seconds: float, hold: float, settle: float) -> np.ndarray:
+    low, high = np.zeros(9, np.float32), np.zeros(9, np.float32)
+    default = env.commands.cmd_default.numpy()[0]
+    lo, hi = rng if mode == "offset" else (rng[0] - default[col], rng[1] - default[col])
+    low[col], high[col] = lo, hi
+    env.set_command_ranges(low, high)
+    env.commands.cfg = dataclasses.replace(env.commands.cfg, resample_steps=int(hold / env.dt))
+    obs = env.reset()
+    driver.reset(obs["policy"])
+    errors, done = [], None
+    steps, settle_steps = int(seconds / env.dt), int(settle / env.dt)
+    hold_steps = int(hold / env.dt)
+    for k in range(steps):
+        actions = driver.act(obs["policy"], done)
+        obs, _, done, _ = env.step(actions)
+        if k % hold_steps >= settle_steps:
+            ok = ~done
+            e = env.commands.command_torch[:, col] - measured(env, col)
+            errors.append(e[ok].cpu())
+    return torch.cat(errors).numpy()
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", type=Path, required=True, help="exported controller policy.pt (sidecar beside)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--num-envs", type=int, default=None)
+    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--hold", type=float, default=5.0)
+    p.add_argument("--settle", type=float, default=1.0)
+    p.add_argument("--seed", type=int, default=123)
+    p.add_argument("--out", type=Path, default=None, help="write the table as JSON here")
+    a = p.parse_args()
+    try:
+        device = resolve_device(a.device)
+    except DeviceError as e:
+        sys.exit(f"error: {e}")
+    n = a.num_envs or (16 if device == "cpu" else 1024)
+    env = ControllerEnv(ControllerEnvConfig(num_envs=n, device=device, seed=a.seed))
+    driver = PolicyDriver(a.policy, n, env.obs_dims["policy"], env.device)
+    rows = []
+    print(f"{'Metric':18} {'Range':22} {'sim mean|e| [min e, max e]':34} paper HeLoM")
+    for metric, label, col, rng, mode, paper in ROWS:
+        e = evaluate_row(env, driver, col, rng, mode, a.seconds, a.hold, a.settle)
+        r = {"metric": metric, "range": label, "mean_abs": float(np.abs(e).mean()), "min": float(e.min()),
+             "max": float(e.max()), "samples": int(e.size), "paper_mean_abs": paper,
+             "meets_paper": bool(np.abs(e).mean() <= paper)}
+        rows.append(r)
+        print(f"{metric:18} {label:22} {r['mean_abs']:.3f} [{r['min']:.3f}, {r['max']:.3f}]"
+              f"{'':12} {paper:.3f} {'ok' if r['meets_paper'] else 'MISS'}")
+    if a.out:
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(json.dumps({"policy": str(a.policy), "num_envs": n, "seconds": a.seconds,
+                                     "hold": a.hold, "settle": a.settle, "seed": a.seed, "rows": rows}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
