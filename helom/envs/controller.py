@@ -274,19 +274,14 @@ class ControllerEnv:
         self.commands.set_ranges(low, high)
 
     def export_info(self) -> dict:
-        return {
-            "joint_names": list(JOINT_NAMES),
-            "default_joint_pos": self.default_joint_pos.tolist(),
-            "action_scale": self.cfg.action_scale,
-            "action_clip": self.cfg.action_clip,
-            "control_dt": self.dt,
-            "substeps": self.sim.cfg.decimation,
-            "obs_scale": self.obs.obs_scale.numpy().tolist(),
-            "obs_layout": [("base_ang_vel", 3), ("projected_gravity", 3), ("joint_pos", 18), ("joint_vel", 18),
-                           ("last_action", 18), ("command", 9)],
-            "command_layout": ["vx", "vy", "wz", "p_lf_x", "p_lf_y", "p_lf_z", "p_rf_x", "p_rf_y", "p_rf_z"],
-            "default_foot_pos": self.default_foot_pos[:2].tolist(),
-        }
+        """Deployment facts for the policy's JSON sidecar (read by helom.deploy)."""
+        from helom.deploy.sidecar import build_sidecar_from_model
+
+        return build_sidecar_from_model(
+            self.sim.mjm, self.obs.obs_scale.numpy(), self.cfg.action_scale, self.cfg.action_clip,
+            control_rate_hz=1.0 / self.dt, joint_names=JOINT_NAMES, base_joint="root", foot_sites=ALL_FEET,
+            history_length=11,
+        ).env_info()
 
     def state_dict(self) -> dict:
         arrays = self._state_arrays()
