@@ -205,7 +205,9 @@ class PPO:
                 kl = kl_mean.item()
                 if kl > cfg.desired_kl * 2.0:
                     self.learning_rate = max(cfg.min_learning_rate, self.learning_rate / 1.5)
-                elif 0.0 < kl < cfg.desired_kl / 2.0:
+                # rsl_rl also requires kl > 0, but in float32 a tiny update gives a KL of exactly 0,
+                # which then pins the learning rate at its floor: a zero KL means "step too small".
+                elif kl < cfg.desired_kl / 2.0:
                     self.learning_rate = min(cfg.max_learning_rate, self.learning_rate * 1.5)
                 for g in self.optimizer.param_groups:
                     g["lr"] = self.learning_rate
