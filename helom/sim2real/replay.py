@@ -1,0 +1,190 @@
+"""Plain-MuJoCo replay of a recording: the model driven by the recorded commands from a measured state.
+
+Every gap number of the workflow (nominal, each candidate, updated) comes from this replay, not from
+the fitting simulator, so the numbers say how the written MJCF behaves.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from helom.sim2real.diffsim import rotor_from_link
+from helom.sim2real.nominal import (
+    ROTOR_SUFFIX,
+    TRANSMISSION_SUFFIX,
+    find_servo,
+    local_quadratic,
+    velocity_estimate,
+    zoh_index,
+)
+from helom.sim2real.recording import Recording
+
+
+@dataclass
+class _Joint:
+    qadr: int
+    dof: int
+    pos: int
+    vel: int
+    mot: int
+    rotor_qadr: int
+    rotor_dof: int
+    spring_k: float
+    deadband: float
+
+
+def _joints(m: mujoco.MjModel, names: list[str]) -> list[_Joint]:
+    out = []
+    for n in names:
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
+        pos, vel, mot = find_servo(m, jid)
+        rid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n + ROTOR_SUFFIX)
+        tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, n + TRANSMISSION_SUFFIX)
+        k = float(m.tendon_stiffness[tid]) if tid >= 0 else 0.0
+        w = float(np.diff(m.tendon_lengthspring[tid])[0]) if tid >= 0 else 0.0
+        out.append(
+            _Joint(
+                qadr=int(m.jnt_qposadr[jid]),
+                dof=int(m.jnt_dofadr[jid]),
+                pos=pos,
+                vel=vel,
+                mot=mot,
+                rotor_qadr=int(m.jnt_qposadr[rid]) if rid >= 0 else -1,
+                rotor_dof=int(m.jnt_dofadr[rid]) if rid >= 0 else -1,
+                spring_k=k,
+                deadband=w,
+            )
+        )
+    return out
+
+
+TorqueModel = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""(physics step, q, qd, q_cmd in force) -> joint torques replacing the servos (actuator network)."""
+
+
+def replay(
+    model: mujoco.MjModel,
+    rec: Recording,
+    i0: int = 0,
+    i1: int | None = None,
+    torque_model: TorqueModel | None = None,
+) -> np.ndarray:
+    """Simulated joint positions at the recording's samples i0..i1-1, starting from sample i0's
+    measured state (velocity: logged qd, else a local-fit estimate)."""
+    return replay_signals(model, rec, i0, i1, torque_model)["q"]
+
+
+def replay_signals(
+    model: mujoco.MjModel,
+    rec: Recording,
+    i0: int = 0,
+    i1: int | None = None,
+    torque_model: TorqueModel | None = None,
+) -> dict[str, np.ndarray]:
+    """{"q", "qd", "tau"} at samples i0..i1-1; tau is the drive torque on the link (actuator force,
+    or the transmission spring's when the servo sits on a rotor), comparable to a logged torque."""
+    i1 = len(rec.t) if i1 is None else i1
+    m = model
+    if rec.servo_on is not None or torque_model is not None:
+        m = copy.deepcopy(model)
+    d = mujoco.MjData(m)
+    h = m.opt.timestep
+    joints = _joints(m, rec.joint_names)
+    t0 = rec.t[i0]
+    n_steps = int(np.ceil((rec.t[i1 - 1] - t0) / h - 1e-9)) + 1
+    vel = velocity_estimate(rec.t, rec.q, rec.qd)
+    gains = {a: (m.actuator_gainprm[a].copy(), m.actuator_biasprm[a].copy()) for a in range(m.nu)}
+    servo_acts = [a for j in joints for a in (j.pos, j.vel) if a >= 0]
+    if torque_model is not None:
+        for a in servo_acts:
+            m.actuator_gainprm[a, 0] = 0.0
+            m.actuator_biasprm[a, 1:3] = 0.0
+
+    def cmd_at(times: np.ndarray, arr: np.ndarray | None, j: int) -> np.ndarray:
+        if arr is None:
+            return np.zeros_like(times)
+        return arr[zoh_index(rec.t, times), j]
+
+    mujoco.mj_resetData(m, d)
+    for j, jt in enumerate(joints):
+        d.qpos[jt.qadr] = rec.q[i0, j]
+        d.qvel[jt.dof] = vel[i0, j]
+        if jt.rotor_qadr >= 0:
+            d.qpos[jt.rotor_qadr] = rec.q[i0, j]
+            d.qvel[jt.rotor_dof] = vel[i0, j]
+    if any(jt.rotor_qadr >= 0 for jt in joints):
+        # as the fitting simulator: the spring deflected by the torque the link's measured motion
+        # needs, on the loaded side of the dead band
+        acc = local_quadratic(rec.t[max(i0 - 4, 0) : i0 + 5], rec.q[max(i0 - 4, 0) : i0 + 5])[1]
+        a0 = acc[min(i0, 4)]
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        for j, jt in enumerate(joints):
+            if jt.rotor_qadr >= 0:
+                tau = M[jt.dof, jt.dof] * a0[j] - (d.qfrc_passive[jt.dof] - d.qfrc_bias[jt.dof])
+                d.qpos[jt.rotor_qadr] = rotor_from_link(rec.q[i0, j], tau, jt.spring_k, jt.deadband)
+    for j, jt in enumerate(joints):
+        for a, arr in ((jt.pos, rec.q_cmd), (jt.vel, rec.qd_cmd)):
+            if a >= 0 and m.actuator_history[a, 0] > 0:
+                # the commands before the start (the first one, at a recording's start)
+                ns = int(m.actuator_history[a, 0])
+                times = -h * np.arange(ns - 1, -1, -1, dtype=np.float64) - h
+                vals = cmd_at(t0 + times, arr, j) if arr is not None else np.zeros(ns)
+                mujoco.mj_initCtrlHistory(m, d, a, times, vals)
+    mujoco.mj_forward(m, d)
+    J = len(joints)
+    qs, vs, taus = np.zeros((n_steps + 1, J)), np.zeros((n_steps + 1, J)), np.zeros((n_steps + 1, J))
+
+    def record(n: int) -> None:
+        for j, jt in enumerate(joints):
+            qs[n, j] = d.qpos[jt.qadr]
+            vs[n, j] = d.qvel[jt.dof]
+            taus[n, j] = d.qfrc_actuator[jt.dof] + d.qfrc_spring[jt.dof] + d.qfrc_applied[jt.dof]
+
+    record(0)
+    step_times = t0 + h * np.arange(n_steps)
+    kidx = zoh_index(rec.t, step_times)
+    servo_prev = np.ones(J)
+    for n in range(n_steps):
+        k = kidx[n]
+        for j, jt in enumerate(joints):
+            d.ctrl[jt.pos] = rec.q_cmd[k, j]
+            if jt.vel >= 0:
+                d.ctrl[jt.vel] = 0.0 if rec.qd_cmd is None else rec.qd_cmd[k, j]
+            tff = 0.0 if rec.tau_ff is None else rec.tau_ff[k, j]
+            if jt.mot >= 0:
+                d.ctrl[jt.mot] = tff
+            else:
+                d.qfrc_applied[jt.dof] = tff
+            if rec.servo_on is not None and torque_model is None and rec.servo_on[k, j] != servo_prev[j]:
+                on = rec.servo_on[k, j]
+                for a in (jt.pos, jt.vel):
+                    if a >= 0:
+                        m.actuator_gainprm[a] = gains[a][0] * on
+                        m.actuator_biasprm[a] = gains[a][1] * on
+                servo_prev[j] = on
+        if torque_model is not None:
+            qj = np.array([d.qpos[jt.qadr] for jt in joints])
+            vj = np.array([d.qvel[jt.dof] for jt in joints])
+            tau = torque_model(n, qj, vj, rec.q_cmd[k])
+            if rec.servo_on is not None:
+                tau = tau * rec.servo_on[k]
+            for j, jt in enumerate(joints):
+                tff = 0.0 if rec.tau_ff is None else rec.tau_ff[k, j]
+                d.qfrc_applied[jt.dof] = tau[j] + tff
+        mujoco.mj_step(m, d)
+        record(n + 1)
+    grid = h * np.arange(n_steps + 1)
+    rel = rec.t[i0:i1] - t0
+    at = lambda x: np.stack([np.interp(rel, grid, x[:, j]) for j in range(J)], axis=1)  # noqa: E731
+    return {"q": at(qs), "qd": at(vs), "tau": at(taus)}
+
+
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.mean((a - b) ** 2)))

@@ -1,0 +1,184 @@
+"""report.json, report.md and the plots of one workflow run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def _fmt(x, nd: int = 4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{nd}g}"
+    return str(x)
+
+
+def _params(p: dict) -> str:
+    return ", ".join(f"{k}={_fmt(v) if not isinstance(v, dict) else v}" for k, v in p.items())
+
+
+def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: bool = True) -> None:
+    out = Path(out)
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=float))
+    figs = _plots(report, out, held, meas, nominal, updated) if plots else []
+    L = ["# Sim-to-real gap report", ""]
+    eff = report["effects"]
+    gb, ga = report["gap_before"], report["gap_after"]
+    cut = 100 * (1 - ga / gb) if gb > 0 else 0.0
+    L += [
+        f"Recordings: {len(report['recordings'])} ({len(report['heldout'])} held-out parts). "
+        f"Joints: {', '.join(report['joint_names'])}.",
+        "",
+        f"**Held-out gap** (joint-position RMSE, MuJoCo replay from the measured state): "
+        f"nominal **{gb:.4g} rad**, updated **{ga:.4g} rad** ({cut:.0f} % lower). "
+        f"Sensor noise floor ~{report['noise_floor']:.2g} rad.",
+        "",
+    ]
+    if eff:
+        L.append("**Effects named** (most important first):")
+        L.append("")
+        for e in eff:
+            L.append(f"1. `{e['name']}`: {_params(e['params'])}")
+    elif not report["gap_significant"]:
+        L.append("**No effect named**: the nominal model already matches the data to within the noise.")
+    else:
+        v = report["validation"]
+        L.append(
+            f"**No library effect explains the gap well** (best set {v['tried_effects'] or 'none'} explains "
+            f"{100 * v['explained']:.0f} % of the validation error, below the threshold): no effect is named."
+        )
+    fb = report.get("fallback")
+    if fb:
+        tr = fb["heldout_torque_rmse"]
+        L += [
+            "",
+            f"Fallback, learned actuator model (MLP on error/velocity history, torque targets: "
+            f"{fb['torque_source']}): held-out position RMSE {fb['gap_after_actuator_net']:.4g} rad; "
+            f"torque RMSE ideal PD {tr['ideal_pd']:.4g}, fitted PD {tr['fitted_pd']:.4g}, "
+            f"network {tr['actuator_net']:.4g} Nm.",
+        ]
+    v = report["validation"]
+    L += [
+        "",
+        "## Find: where the nominal model disagrees (training recordings)",
+        "",
+        "RMSE of measured minus nominal replay, per joint and signal:",
+        "",
+        "| joint | q (rad) | qd (rad/s) | tau (Nm) |",
+        "|---|---|---|---|",
+    ]
+    for j, d in report["find"]["rmse_by_signal"].items():
+        L.append(f"| {j} | {_fmt(d['q'])} | {_fmt(d['qd'])} | {_fmt(d['tau'])} |")
+    L += ["", "Position residual by regime (ratio > 1: the disagreement concentrates there):", ""]
+    L += ["| regime | share of samples | RMSE (rad) | ratio to overall |", "|---|---|---|---|"]
+    tab = report["find"]["regimes"]
+    for k, row in tab.items():
+        ratio = row["nominal"] / tab["all"]["nominal"] if row["nominal"] and tab["all"]["nominal"] else None
+        L.append(f"| {k} | {row['share']:.2f} | {_fmt(row['nominal'])} | {_fmt(ratio, 3)} |")
+    L += [
+        "",
+        "Worst windows: "
+        + "; ".join(
+            f"{w['recording']} {w['t0']:.2f}-{w['t1']:.2f} s ({w['rmse']:.3g} rad)"
+            for w in report["find"]["worst_windows"]
+        ),
+    ]
+    L += [
+        "",
+        "## Name: candidate effects",
+        "",
+        f"Fitted by gradient descent through the differentiable simulator on {v['segments_fit']} segments, "
+        f"scored on {v['segments_val']} validation segments (nominal validation RMSE "
+        f"{v['nominal_rmse']:.4g} rad, final {v['final_rmse']:.4g} rad). Score = validation MSE x "
+        f"(1 + {report['options']['penalty']} x parameters); an effect is added if it improves "
+        f"validation MSE by >= {100 * report['options']['rel_min']:.0f} % with p <= "
+        f"{report['options']['alpha']}.",
+        "",
+        "| round | effects | params | val RMSE | improvement | p | held-out RMSE |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in report["candidates"]:
+        ps = "; ".join(f"{e['name']}: {_params(e['params'])}" for e in c["params"] if e["name"] == c["added"])
+        L.append(
+            f"| {c['round']} | {' + '.join(c['effects'])} | {ps} | {c['val_rmse']:.4g} | "
+            f"{100 * c['val_improvement']:.1f} % | {c['p_value']:.2g} | {_fmt(c.get('heldout_rmse'))} |"
+        )
+    L += ["", "## Show: held-out data by regime", "", "| regime | share | nominal (rad) | updated (rad) |"]
+    L.append("|---|---|---|---|")
+    for k, row in report["heldout_regimes"].items():
+        L.append(f"| {k} | {row['share']:.2f} | {_fmt(row['nominal'])} | {_fmt(row['updated'])} |")
+    if report["updated_models"]:
+        L += [
+            "",
+            "Updated models: " + ", ".join(f"`{Path(p).name}`" for p in report["updated_models"].values()),
+        ]
+    for n in report["notes"]:
+        L.append(f"- note: {n}")
+    L.append("")
+    for f in figs:
+        L.append(f"![{f}]({f})")
+    L.append("")
+    (out / "report.md").write_text("\n".join(L))
+
+
+def _plots(report: dict, out: Path, held, meas, nominal, updated) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    n = min(2, len(held))
+    J = min(3, meas[0].shape[1])
+    fig, axes = plt.subplots(n * J, 1, figsize=(8, 2.3 * n * J), squeeze=False)
+    for i in range(n):
+        t = held[i].rec.t[held[i].i0 : held[i].i1]
+        for j in range(J):
+            ax = axes[i * J + j, 0]
+            ax.plot(t, meas[i][:, j], "k", lw=1.2, label="measured")
+            ax.plot(t, nominal[i]["q"][:, j], "C3", lw=1, label="nominal")
+            ax.plot(t, updated[i]["q"][:, j], "C0--", lw=1, label="updated")
+            cmd = held[i].rec.q_cmd[held[i].i0 : held[i].i1, j]
+            ax.plot(t, cmd, color="0.7", lw=0.8, label="command")
+            ax.set_ylabel(f"{report['joint_names'][j]} (rad)")
+            ax.set_title(held[i].rec.name, fontsize=8)
+    axes[0, 0].legend(fontsize=7, ncol=4)
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(out / "heldout_traces.png", dpi=70)
+    plt.close(fig)
+    files.append("heldout_traces.png")
+
+    tab = report["heldout_regimes"]
+    keys = list(tab)
+    fig, ax = plt.subplots(figsize=(7, 2.8))
+    x = np.arange(len(keys))
+    ax.bar(x - 0.2, [tab[k]["nominal"] or 0 for k in keys], 0.4, label="nominal", color="C3")
+    ax.bar(x + 0.2, [tab[k]["updated"] or 0 for k in keys], 0.4, label="updated", color="C0")
+    ax.set_xticks(x, keys, fontsize=8)
+    ax.set_ylabel("held-out RMSE (rad)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "residual_by_regime.png", dpi=70)
+    plt.close(fig)
+    files.append("residual_by_regime.png")
+
+    c1 = [c for c in report["candidates"] if c["round"] == 1]
+    fig, ax = plt.subplots(figsize=(7, 2.8))
+    x = np.arange(len(c1))
+    ax.bar(x - 0.2, [c["val_rmse"] for c in c1], 0.4, label="validation", color="C1")
+    ax.bar(x + 0.2, [c.get("heldout_rmse", 0) for c in c1], 0.4, label="held-out", color="C2")
+    ax.axhline(report["validation"]["nominal_rmse"], color="C1", ls=":", lw=1, label="nominal (val)")
+    ax.axhline(report["gap_before"], color="C2", ls=":", lw=1, label="nominal (held-out)")
+    ax.set_xticks(x, [c["added"] for c in c1], rotation=30, fontsize=7)
+    ax.set_ylabel("RMSE (rad)")
+    ax.set_title("single-effect candidates", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "candidates.png", dpi=70)
+    plt.close(fig)
+    files.append("candidates.png")
+    return files

@@ -1,0 +1,52 @@
+"""Sim-to-real gap workflow (issue 4): replay, find, name, add, show.
+
+    python scripts/sim2real_gap.py REC.npz [REC.npz ...] --out DIR [--test REC.npz ...]
+
+Without --test, the last --holdout-frac of every recording is held out. Writes DIR/report.json,
+DIR/report.md (+ PNG plots), DIR/models/*_updated.xml and DIR/actuator_params.json. A malformed
+recording stops the run before anything is written, with the file and field named.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from helom.sim2real.recording import RecordingError  # noqa: E402
+from helom.sim2real.workflow import Options, run_workflow  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("recordings", nargs="+", type=Path, help="training recordings (.npz)")
+    ap.add_argument("--out", type=Path, required=True, help="output folder")
+    ap.add_argument("--test", nargs="*", type=Path, default=None, help="held-out recordings")
+    d = Options()
+    ap.add_argument("--holdout-frac", type=float, default=d.holdout_frac)
+    ap.add_argument("--segment", type=float, default=d.segment, help="fitting segment length, s")
+    ap.add_argument("--iters", type=int, default=d.iters, help="Adam iterations per fit")
+    ap.add_argument("--max-effects", type=int, default=d.max_effects)
+    ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level")
+    ap.add_argument("--no-plots", action="store_true")
+    a = ap.parse_args(argv)
+    opts = Options(
+        holdout_frac=a.holdout_frac,
+        segment=a.segment,
+        iters=a.iters,
+        max_effects=a.max_effects,
+        alpha=a.alpha,
+        plots=not a.no_plots,
+    )
+    try:
+        run_workflow(a.recordings, a.out, a.test, opts)
+    except RecordingError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
