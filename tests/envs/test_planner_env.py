@@ -1,0 +1,451 @@
+"""PlannerEnv (helom/envs/planner.py) and build_planner (helom/envs/planner_train.py) on Warp's CPU device.
+
+The frozen controller is a small random network exported exactly as `OnPolicyRunner.export` does
+(TorchScript + sidecar with the Controller task's export_info), so the loading path is the real one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from helom import ASSETS
+from helom.envs.controller import ControllerEnv, ControllerEnvConfig
+from helom.envs.planner import (
+    OUTCOME_FALL,
+    OUTCOME_SUCCESS,
+    OUTCOME_TILT,
+    REWARD_GROUPS,
+    FrozenPolicy,
+    PlannerEnv,
+    PlannerEnvConfig,
+)
+from helom.envs.planner_train import (
+    build_planner,
+    load_frozen_policy,
+    planner_env_config,
+    planner_runner_config,
+)
+from helom.model.scene import SceneConfig
+from helom.objects import BOX, ObjectParams, ObjectRanges, object_batch_arrays
+from helom.rl.config import controller_config
+from helom.rl.env import check_env
+from helom.rl.estimator import DreamWaQEstimator
+from helom.rl.export import export_policy
+from helom.rl.models import ActorCritic
+from kernels.planner_obs import pack_object_params
+from kernels.planner_rewards import PLANNER_REWARD_TERMS
+
+N = 4
+COL = {name: k for k, name in enumerate(PLANNER_REWARD_TERMS)}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _torch_threads():
+    torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def controller_dir(tmp_path_factory) -> Path:
+    """A random controller (DreamWaQ estimator, H = 11) exported with the Controller task's sidecar."""
+    torch.manual_seed(0)
+    cenv = ControllerEnv(ControllerEnvConfig(num_envs=1), SceneConfig(with_object=False))
+    cfg = controller_config()
+    model = dataclasses.replace(cfg.model, actor_hidden_dims=[32], critic_hidden_dims=[32])
+    est_cfg = dataclasses.replace(cfg.estimator, encoder_hidden_dims=[32], decoder_hidden_dims=[32])
+    est = DreamWaQEstimator(est_cfg, cenv.obs_dims["policy"])
+    ac = ActorCritic(model, cenv.obs_dims, cenv.num_actions, est.output_dim)
+    out = tmp_path_factory.mktemp("controller")
+    with pytest.warns(UserWarning, match="ONNX"):
+        export_policy(ac, est, out, env_info=cenv.export_info())
+    return out
+
+
+@pytest.fixture(scope="module")
+def env(controller_dir) -> PlannerEnv:
+    return PlannerEnv(PlannerEnvConfig(num_envs=N, seed=3), load_frozen_policy(controller_dir))
+
+
+def _np(t: torch.Tensor) -> np.ndarray:
+    return t.detach().cpu().numpy().astype(np.float64)
+
+
+def _yaw(q: np.ndarray) -> np.ndarray:
+    """ZYX yaw of (w, x, y, z) quaternions (..., 4)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def _expected_command(env: PlannerEnv, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    raw = env.command_offset + env.command_scale * a
+    cmd = np.clip(raw, env.command_low, env.command_high)
+    yl, yr = cmd[:, 4].copy(), cmd[:, 7].copy()
+    bad = yr >= yl - env.min_foot_sep
+    mid = 0.5 * (yl + yr)
+    half = 0.5 * env.min_foot_sep + 0.001
+    cmd[bad, 4], cmd[bad, 7] = mid[bad] + half, mid[bad] - half
+    return raw, cmd
+
+
+# ---------------------------------------------------------------------------------------------------------
+
+
+def test_shapes_and_keys(env):
+    check_env(env, ["policy", "critic"])
+    assert env.obs_dims == {"policy": 81, "critic": 101}
+    assert env.num_actions == 9 and env.max_episode_length == 1250 and env.dt == pytest.approx(0.02)
+    obs = env.reset()
+    assert obs["policy"].shape == (N, 81) and obs["critic"].shape == (N, 101)
+    obs, rew, done, extras = env.step(torch.zeros(N, 9))
+    assert rew.shape == (N, len(REWARD_GROUPS)) and done.shape == (N,) and done.dtype == torch.bool
+    assert extras["time_outs"].shape == (N,) and extras["time_outs"].dtype == torch.bool
+    assert set(extras["episode"]) == set(PLANNER_REWARD_TERMS)
+    assert {"success_rate", "tilt_rate", "fall_rate", "timeout_rate", "curriculum_level_y"} <= set(
+        extras["log"]
+    )
+    for v in (*obs.values(), rew):
+        assert torch.isfinite(v).all()
+    torch.testing.assert_close(obs["critic"][:, :81], obs["policy"])
+    torch.testing.assert_close(obs["critic"][:, 81:], env.priv.priv_torch)
+    torch.testing.assert_close(obs["policy"][:, 12:], env.inner.obs.obs_torch)
+    # the reward columns are the group sums of the weighted terms
+    w = env.reward.cfg.weights() * env.reward.cfg.term_dt()
+    terms = _np(env.reward.terms_torch) * w
+    for g, (_, names) in enumerate(REWARD_GROUPS):
+        np.testing.assert_allclose(
+            _np(rew[:, g]), terms[:, [COL[n] for n in names]].sum(1), rtol=1e-5, atol=1e-7
+        )
+    np.testing.assert_allclose(_np(rew.sum(1)), _np(env.reward.reward_torch), rtol=1e-5, atol=1e-7)
+
+
+def test_command_is_the_clipped_action_mapping(env):
+    env.reset()
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-2.0, 2.0, size=(N, 9)).astype(np.float32)
+    a[0, 4], a[0, 7] = -1.0, 1.0  # left foot in, right foot in: violates the separation constraint
+    obs, _, done, _ = env.step(torch.as_tensor(a))
+    assert not done.any()
+    raw, cmd = _expected_command(env, a.astype(np.float64))
+    np.testing.assert_allclose(_np(env.command_raw_t), raw, atol=1e-5)
+    np.testing.assert_allclose(_np(env.inner.commands.command_torch), cmd, atol=1e-5)
+    assert cmd[0, 7] < cmd[0, 4] - env.min_foot_sep
+    # the controller saw it (last 9 entries of o_t^c, scale 1), and r_action_limits is the unclipped excess
+    np.testing.assert_allclose(_np(obs["policy"][:, -9:]), cmd, atol=1e-5)
+    excess = np.maximum(env.command_low - raw, 0) + np.maximum(raw - env.command_high, 0)
+    np.testing.assert_allclose(
+        _np(env.reward.terms_torch[:, COL["r_action_limits"]]), excess.sum(1), atol=1e-5
+    )
+    # a_p = 0 is the default command (zero velocity, default feet)
+    raw0, cmd0 = _expected_command(env, np.zeros((1, 9)))
+    np.testing.assert_allclose(cmd0[0], env.command_default, atol=1e-6)
+
+
+def _object_params_from_env(env: PlannerEnv) -> ObjectParams:
+    m = env.inner.sim
+    gf = _np(m.model_view("geom_friction"))
+    size = _np(env.object_size_t)
+    typ = env.object_type_t.cpu().numpy().astype(np.int32)
+    mass = _np(m.model_view("body_mass"))[:, env.object_body]
+    com = _np(m.model_view("body_ipos"))[:, env.object_body]
+    inertia = _np(m.model_view("body_inertia"))[:, env.object_body]
+    return ObjectParams(
+        type=typ,
+        size=size,
+        mass=mass,
+        friction=gf[:, env.box_geom, 0],
+        ground_friction=gf[:, env.ground_geom, 0],
+        com_offset=com,
+        inertia=inertia,
+        restitution=np.zeros(N),
+    )
+
+
+def test_resets_place_object_target_and_robot_in_range(env):
+    cfg, r = env.cfg, env.cfg.objects
+    half_ws = 0.5 * cfg.workspace_size - cfg.workspace_margin
+    types = []
+    for _ in range(3):
+        env.reset()
+        qpos = _np(env.inner.sim.t.qpos)
+        oq, bq = env.object_qposadr, env.inner.base_qposadr
+        size, typ = _np(env.object_size_t), env.object_type_t.cpu().numpy()
+        types.append(typ.copy())
+        p = _object_params_from_env(env)
+        # object table ranges, the cylinder keeps its width as diameter
+        assert ((size[:, 1] >= r.width[0]) & (size[:, 1] <= r.width[1])).all()
+        assert ((size[:, 2] >= r.height[0]) & (size[:, 2] <= r.height[1])).all()
+        box = typ == BOX
+        assert ((size[box, 0] >= r.length[0]) & (size[box, 0] <= r.length[1])).all()
+        np.testing.assert_allclose(size[~box, 0], size[~box, 1])
+        assert ((p.mass >= r.mass[0]) & (p.mass <= r.mass[1])).all()
+        assert ((p.friction >= r.friction[0]) & (p.friction <= r.friction[1])).all()
+        assert (
+            (p.ground_friction >= r.ground_friction[0]) & (p.ground_friction <= r.ground_friction[1])
+        ).all()
+        # the per-world Model fields are exactly what helom.objects writes for these parameters
+        ref = object_batch_arrays(
+            p, env.inner.sim.mjm, env.object_body, env.box_geom, env.cylinder_geom, env.ground_geom
+        )
+        og = [env.box_geom, env.cylinder_geom]
+        for name, idx in (
+            ("geom_size", og),
+            ("geom_rbound", og),
+            ("geom_aabb", og),
+            ("body_subtreemass", [0, env.object_body]),
+            ("body_invweight0", [env.object_body]),
+            ("dof_invweight0", list(range(env.object_dofadr, env.object_dofadr + 6))),
+        ):
+            got = _np(env.inner.sim.model_view(name))[:, idx]
+            np.testing.assert_allclose(got, ref[name][:, idx], rtol=2e-5, atol=1e-6, err_msg=name)
+        packed = pack_object_params(p.size, p.mass, p.com_offset, p.inertia, p.restitution, p.friction)
+        np.testing.assert_allclose(_np(env.object_params_t), packed, rtol=1e-5, atol=1e-6)
+        # object upright on the ground, object and target inside the workspace
+        np.testing.assert_allclose(qpos[:, oq + 2], 0.5 * size[:, 2] + cfg.drop_height, atol=1e-6)
+        np.testing.assert_allclose(qpos[:, oq + 4 : oq + 6], 0.0, atol=1e-7)
+        tgt = _np(env.target_t)
+        obj = qpos[:, oq : oq + 2]
+        assert (np.abs(obj) <= half_ws + 1e-5).all() and (np.abs(tgt[:, :2]) <= half_ws + 1e-5).all()
+        # displacement from curriculum level 0: |dy| <= 0.6 m, |dx| <= 0.2 m, |dyaw| <= 36 deg
+        d = tgt[:, :2] - obj
+        assert (np.abs(d[:, 1]) <= 0.6 + 1e-5).all() and (
+            np.abs(d[:, 0]) <= 0.2 * cfg.target_x_max + 1e-5
+        ).all()
+        dyaw = _wrap(tgt[:, 2] - _yaw(qpos[:, oq + 3 : oq + 7]))
+        assert (np.abs(dyaw) <= 0.2 * np.pi + 1e-4).all()
+        np.testing.assert_allclose(
+            _np(env.reward.d_task_torch), np.maximum(np.linalg.norm(d, axis=1), 0.1), rtol=1e-5
+        )
+        # robot: object ahead of it, its near side reach_gap beyond the robot's front-most point
+        ryaw = _yaw(qpos[:, bq + 3 : bq + 7])
+        fwd = np.stack([np.cos(ryaw), np.sin(ryaw)], 1)
+        left = np.stack([-fwd[:, 1], fwd[:, 0]], 1)
+        rel = obj - qpos[:, bq : bq + 2]
+        ahead, lat = (rel * fwd).sum(1), (rel * left).sum(1)
+        oyaw = _yaw(qpos[:, oq + 3 : oq + 7])
+        ext = np.where(
+            box,
+            np.abs(np.cos(ryaw - oyaw)) * size[:, 0] / 2 + np.abs(np.sin(ryaw - oyaw)) * size[:, 1] / 2,
+            size[:, 1] / 2,
+        )
+        gap = ahead - env.front_reach - ext
+        assert ((gap >= cfg.reach_gap[0] - 1e-5) & (gap <= cfg.reach_gap[1] + 1e-5)).all(), gap
+        assert ((lat >= cfg.reach_lateral[0] - 1e-5) & (lat <= cfg.reach_lateral[1] + 1e-5)).all()
+        assert 0.45 < env.front_reach < 0.65
+        # robot and command start fresh
+        np.testing.assert_allclose(
+            _np(env.inner.commands.command_torch), np.tile(env.command_default, (N, 1)), atol=1e-6
+        )
+        assert (env.inner.episode_step.numpy() == 0).all() and (env.episode_step.numpy() == 0).all()
+        np.testing.assert_allclose(_np(env.inner.sim.t.qvel), 0.0)
+    # boxes and cylinders 1:1, alternating per world from one episode to the next
+    types = np.array(types)
+    assert (types.sum(1) == N // 2).all()
+    assert (types[1:] != types[:-1]).all()
+
+
+def _teleport_object(env: PlannerEnv, w: int, xy: np.ndarray, yaw: float, tilt: float = 0.0) -> None:
+    qpos, qvel = env.inner.sim.t.qpos, env.inner.sim.t.qvel
+    oq, od = env.object_qposadr, env.object_dofadr
+    qz = np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
+    qx = np.array([math.cos(tilt / 2), math.sin(tilt / 2), 0, 0])
+    w0, x0, y0, z0 = qz
+    w1, x1, y1, z1 = qx
+    q = [
+        w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+        w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+        w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+        w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
+    ]
+    qpos[w, oq : oq + 2] = torch.as_tensor(xy, dtype=qpos.dtype)
+    qpos[w, oq + 3 : oq + 7] = torch.as_tensor(q, dtype=qpos.dtype)
+    qvel[w, od : od + 6] = 0.0
+
+
+def test_success_path_and_terminal_reward(env):
+    env.reset()
+    qpos = _np(env.inner.sim.t.qpos)
+    bq = env.inner.base_qposadr
+    ryaw = _yaw(qpos[0, bq + 3 : bq + 7])
+    goal = qpos[0, bq : bq + 2] + 2.5 * np.array([math.cos(ryaw), math.sin(ryaw)])  # clear of the robot
+    env.target_t[0] = torch.tensor([goal[0], goal[1], 0.3])
+    _teleport_object(env, 0, goal, 0.3)
+    _, rew, done, _ = env.step(torch.zeros(N, 9))
+    assert env.termination.success_torch[0] == 1 and env.reached_t[0] == 1
+    assert env.reward.terms_torch[0, COL["r_termination"]] == 1.0
+    assert (env.reward.terms_torch[1:, COL["r_termination"]] == 0.0).all()
+    # terminal reward 10 dt in the regularization + terminal column
+    cfg = env.reward.cfg
+    w = cfg.weights() * cfg.term_dt()
+    terms = _np(env.reward.terms_torch[0])
+    others = sum(w[COL[n]] * terms[COL[n]] for n in REWARD_GROUPS[2][1] if n != "r_termination")
+    assert float(rew[0, 2]) - others == pytest.approx(10.0 * 0.02, rel=1e-5)
+    assert not done[0]  # training default: hold in the band until 25 s
+    assert env.success_time_t[0] == pytest.approx(0.02)
+    # evaluation mode ends the episode at success and records the first entry time
+    env.set_end_on_success(True)
+    try:
+        _, _, done, extras = env.step(torch.zeros(N, 9))
+    finally:
+        env.set_end_on_success(False)
+    assert done[0] and not extras["time_outs"][0]
+    assert env.last_outcome_t[0] == OUTCOME_SUCCESS and env.last_time_t[0] == pytest.approx(0.02)
+    assert env.episode_step_t[0] == 0 and env.reached_t[0] == 0  # reset for the next episode
+
+
+def test_tilt_and_fall_end_the_episode(env):
+    env.reset()
+    qpos = env.inner.sim.t.qpos
+    oq, bq = env.object_qposadr, env.inner.base_qposadr
+    xy = _np(qpos[1, oq : oq + 2])
+    _teleport_object(env, 1, xy, 0.0, tilt=math.radians(60.0))
+    qpos[2, bq + 2] = 0.03  # base on the ground: fallen
+    _, _, done, extras = env.step(torch.zeros(N, 9))
+    assert done[1] and done[2] and not extras["time_outs"][1:3].any()
+    assert env.last_outcome_t[1] == OUTCOME_TILT and env.last_outcome_t[2] == OUTCOME_FALL
+    assert not done[3]
+
+
+def test_timeout_is_bootstrapped(env):
+    env.reset()
+    env.episode_step_t[3] = env.max_episode_length - 1
+    _, _, done, extras = env.step(torch.zeros(N, 9))
+    assert done[3] and extras["time_outs"][3] and not extras["time_outs"][:3].any()
+
+
+def test_disturbance_shifts_and_turns_the_object(env):
+    env.reset()
+    env.step(torch.zeros(N, 9))
+    qpos0 = _np(env.inner.sim.t.qpos)
+    oq = env.object_qposadr
+    env.disturbed.zero_()
+    env.disturb_midway(seed=1, fraction=100.0)  # fires at once
+    qpos1 = _np(env.inner.sim.t.qpos)
+    assert (env.disturbed.numpy() == 1).all()
+    shift = qpos1[:, oq : oq + 2] - qpos0[:, oq : oq + 2]
+    mag = np.linalg.norm(shift, axis=1)
+    assert ((mag >= 0.2 - 1e-5) & (mag <= 0.4 + 1e-5)).all()
+    to_target = _np(env.target_t[:, :2]) - qpos0[:, oq : oq + 2]
+    cos = np.abs((shift * to_target).sum(1)) / (mag * np.linalg.norm(to_target, axis=1))
+    assert (cos < 1e-3).all()  # sideways from the path
+    turn = np.abs(_wrap(_yaw(qpos1[:, oq + 3 : oq + 7]) - _yaw(qpos0[:, oq + 3 : oq + 7])))
+    assert ((turn >= math.radians(20) - 1e-4) & (turn <= math.radians(45) + 1e-4)).all()
+    env.disturb_midway(seed=1, fraction=100.0)  # once per arming
+    np.testing.assert_allclose(_np(env.inner.sim.t.qpos), qpos1)
+
+
+def test_irregular_object_scene(controller_dir):
+    folder = ASSETS / "objects" / "L_s161576974_6cbb6a0ec4"
+    env = PlannerEnv(
+        PlannerEnvConfig(num_envs=2, seed=1, irregular_object=str(folder)), load_frozen_policy(controller_dir)
+    )
+    mjm = env.inner.sim.mjm
+    assert all(mjm.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH for g in env.object_geoms)
+    obs = env.reset()
+    obs, rew, _, _ = env.step(torch.zeros(2, 9))
+    assert torch.isfinite(obs["critic"]).all() and torch.isfinite(rew).all()
+    priv = _np(env.object_params_t)
+    np.testing.assert_allclose(priv[:, :3], np.tile(env.irregular.size, (2, 1)), rtol=1e-6)
+    gf = _np(env.inner.sim.model_view("geom_friction"))
+    np.testing.assert_allclose(gf[:, env.object_geoms[0], 0], priv[:, -1], rtol=1e-6)
+    r = env.cfg.objects
+    assert ((priv[:, -1] >= r.friction[0]) & (priv[:, -1] <= r.friction[1])).all()
+
+
+def test_controller_mismatch_is_rejected(controller_dir):
+    pol = load_frozen_policy(controller_dir)
+    bad = FrozenPolicy(pol.module, 70, pol.num_actions, pol.history_length, {}, "bad.pt")
+    with pytest.raises(ValueError, match="bad.pt: takes obs_dim=70"):
+        PlannerEnv(PlannerEnvConfig(num_envs=1), bad)
+    with pytest.raises(FileNotFoundError):
+        load_frozen_policy(controller_dir / "missing.pt")
+    info = json.loads((controller_dir / "policy.json").read_text())
+    info["env"]["kp"] = 50.0  # trained with other gains
+    other = FrozenPolicy(pol.module, pol.obs_dim, pol.num_actions, pol.history_length, info, "other.pt")
+    with pytest.raises(ValueError, match="other.pt: sidecar env.kp"):
+        PlannerEnv(PlannerEnvConfig(num_envs=1), other)
+
+
+def test_ablation_switches_map_to_configs():
+    base = planner_env_config(4, "cpu", 0)
+    assert base.use_curriculum and base.rewards.use_turn_reward and base.rewards.use_phase_weights
+    cfg = planner_env_config(4, "cpu", 0, no_curriculum=True, no_turn_reward=True, no_phase_weights=True)
+    assert not cfg.use_curriculum and not cfg.rewards.use_turn_reward and not cfg.rewards.use_phase_weights
+    assert cfg.rewards.weights()[COL["r_obj_turn"]] == 0.0 and base.rewards.weights()[COL["r_obj_turn"]] > 0
+    run = planner_runner_config(1)
+    assert run.l2c2.enabled and [c.name for c in run.model.critics] == [g for g, _ in REWARD_GROUPS]
+    assert not planner_runner_config(1, no_smoothness=True).l2c2.enabled
+    assert ObjectRanges() == base.objects  # the paper's object table
+
+
+def _args(controller: Path, **flags) -> argparse.Namespace:
+    base = {
+        "controller": controller,
+        "no_curriculum": False,
+        "no_turn_reward": False,
+        "no_phase_weights": False,
+        "no_smoothness": False,
+        "seed": 0,
+        "save_interval": 1,
+        "steps_per_env": 4,
+        "no_progress": True,
+    }
+    base.update(flags)
+    return argparse.Namespace(**base)
+
+
+def test_build_planner_trains_and_exports(controller_dir, tmp_path):
+    runner, env = build_planner("cpu", 2, _args(controller_dir), tmp_path / "helom")
+    assert runner.cfg.l2c2.enabled and env.cfg.use_curriculum
+    metrics = runner.learn(1)
+    rec = metrics[-1]
+    assert "Loss/L_smooth" in rec and all(f"Train/mean_reward_{g}" in rec for g, _ in REWARD_GROUPS)
+    assert all(v is None or math.isfinite(v) for v in rec.values())
+    paths = runner.export(tmp_path / "helom" / "export")
+    planner = load_frozen_policy(tmp_path / "helom")  # run folder -> export/policy.pt
+    from_ckpt = load_frozen_policy(tmp_path / "helom" / "model_1.pt")
+    assert planner.obs_dim == from_ckpt.obs_dim == 81 and planner.num_actions == 9
+    assert paths["sidecar"].is_file() and planner.info["env"]["obs_layout"][-1] == ["controller_obs", 69]
+    x = torch.randn(3, 81)
+    torch.testing.assert_close(
+        planner.module(x, x[:, None]), from_ckpt.module(x, x[:, None]), atol=1e-5, rtol=1e-5
+    )
+
+
+def test_build_planner_ablations(controller_dir, tmp_path):
+    args = _args(
+        controller_dir, no_curriculum=True, no_turn_reward=True, no_phase_weights=True, no_smoothness=True
+    )
+    runner, env = build_planner("cpu", 2, args, None)
+    assert runner.cfg.experiment_name == "planner_no_curriculum_no_turn_reward_no_phase_weights_no_smoothness"
+    assert not runner.cfg.l2c2.enabled
+    assert not env.reward.cfg.use_turn_reward and not env.reward.cfg.use_phase_weights
+    assert (env.curriculum.level.numpy() == env.curriculum.cfg.nlevel - 1).all()
+    rec = runner.learn(1)[-1]
+    assert "Loss/L_smooth" not in rec
+    assert (env.reward.terms_torch[:, COL["r_obj_turn"]] == 0).all()
+    assert (env.curriculum.level.numpy() == env.curriculum.cfg.nlevel - 1).all()  # no curriculum updates
+
+
+def test_state_dict_roundtrip_is_exact(env):
+    env.reset()
+    env.step(torch.zeros(N, 9))
+    state = env.state_dict()
+    a = torch.randn(N, 9, generator=torch.Generator().manual_seed(1))
+    first = [t.clone() for t in (env.step(a)[0]["critic"], env.rewards_t, env.inner.sim.t.qpos)]
+    env.step(torch.randn(N, 9))  # move on, then go back
+    env.load_state_dict(state)
+    again = (env.step(a)[0]["critic"], env.rewards_t, env.inner.sim.t.qpos)
+    for x, y in zip(first, again, strict=True):
+        torch.testing.assert_close(x, y, rtol=0, atol=0)
