@@ -117,7 +117,7 @@ def test_exported_torchscript_matches_live_policy(tmp_path, make):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # ONNX may be unavailable here
         paths = runner.export(tmp_path)
-    module = torch.jit.load(str(paths["torchscript"]))
+        module = torch.jit.load(str(paths["torchscript"]))
     g = torch.Generator().manual_seed(1)
     N, D = 32, runner.env.obs_dims["policy"]
     H = runner.cfg.estimator.history_length if runner.alg.estimator is not None else 1
@@ -155,3 +155,22 @@ def test_missing_obs_key_is_named():
     cfg.model.actor_obs_key = "planner_obs"
     with pytest.raises(KeyError, match="planner_obs"):
         OnPolicyRunner(PointMassEnv(4), cfg)
+
+
+def test_onnx_export_matches_torchscript(tmp_path):
+    onnx = pytest.importorskip("onnx")
+    from onnx.reference import ReferenceEvaluator
+
+    runner = _controller()
+    runner.learn(2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        paths = runner.export(tmp_path)
+        module = torch.jit.load(str(paths["torchscript"]))
+    assert "onnx" in paths, "torch.onnx export failed although onnx is installed"
+    model = onnx.load(str(paths["onnx"]))
+    onnx.checker.check_model(model)
+    history = torch.randn(5, 11, 6) + runner.alg.actor_critic.normalizers["policy"].mean
+    obs = history[:, -1].contiguous()
+    (out,) = ReferenceEvaluator(model).run(None, {"obs": obs.numpy(), "history": history.numpy()})
+    torch.testing.assert_close(torch.from_numpy(out), module(obs, history), rtol=1e-5, atol=1e-5)
