@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iters", type=int, default=d.iters, help="Adam iterations per fit")
     ap.add_argument("--max-effects", type=int, default=d.max_effects)
     ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level")
+    ap.add_argument("--actuator-net", action="store_true", help="also train and score the actuator network")
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
     opts = Options(
@@ -39,6 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         max_effects=a.max_effects,
         alpha=a.alpha,
         plots=not a.no_plots,
+        actuator_net=a.actuator_net,
     )
     try:
         run_workflow(a.recordings, a.out, a.test, opts)

@@ -169,28 +169,25 @@ def fitted_pd(train_data: TorqueData, test_data: TorqueData) -> np.ndarray:
 
 
 class NetTorqueModel:
-    """Replay hook (replay.TorqueModel): the network replaces the servo, its history updated every
-    `history_dt` of simulated time."""
+    """Replay hook (replay.TorqueModel): the network replaces the servo. It is evaluated every physics
+    step on samples `history_dt` apart (a ring buffer of per-step errors and velocities), so the
+    torque is not held over a whole history interval."""
 
     def __init__(self, net: ActuatorNet, history_dt: float, timestep: float, q0, v0, c0):
         self.w = net.numpy_weights()
         self.H = net.history
-        self.every = max(1, int(round(history_dt / timestep)))
-        J = len(q0)
-        self.hist = np.zeros((J, 2 * self.H))
-        self.hist[:, : self.H] = (np.asarray(c0) - np.asarray(q0))[:, None]
-        self.hist[:, self.H :] = np.asarray(v0)[:, None]
-        self.tau = None
+        self.lag = max(1, int(round(history_dt / timestep)))
+        n = self.lag * (self.H - 1) + 1
+        self.e = np.tile(np.asarray(c0, float) - np.asarray(q0, float), (n, 1))
+        self.v = np.tile(np.asarray(v0, float), (n, 1))
 
     def __call__(self, n: int, q: np.ndarray, qd: np.ndarray, q_cmd: np.ndarray) -> np.ndarray:
-        if n % self.every == 0 or self.tau is None:
-            H = self.H
-            self.hist[:, 1:H] = self.hist[:, : H - 1].copy()
-            self.hist[:, H + 1 :] = self.hist[:, H:-1].copy()
-            self.hist[:, 0] = q_cmd - q
-            self.hist[:, H] = qd
-            self.tau = mlp_numpy(self.w, self.hist)
-        return self.tau
+        self.e = np.roll(self.e, 1, axis=0)
+        self.v = np.roll(self.v, 1, axis=0)
+        self.e[0], self.v[0] = q_cmd - q, qd
+        idx = self.lag * np.arange(self.H)
+        x = np.concatenate([self.e[idx].T, self.v[idx].T], axis=1)  # (J, 2H)
+        return mlp_numpy(self.w, x)
 
 
 def mlp_numpy(w: dict[str, np.ndarray], x: np.ndarray) -> np.ndarray:

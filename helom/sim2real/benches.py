@@ -85,13 +85,15 @@ def pendulum_xml(
 """
 
 
-def bam_bench(motor: str, mass: float, length: float, kp_firmware: float, vin: float) -> Path:
+def bam_bench(
+    motor: str, mass: float, length: float, kp_firmware: float, vin: float, bench_dir: Path = BENCH_DIR
+) -> Path:
     """Write (once) the nominal MJCF of one BAM bench configuration; returns its path."""
     servo = SERVOS[motor]
     kp, kv = servo.kp(kp_firmware, vin), servo.kv()
     name = f"bam_{motor}_m{mass:g}_l{length:g}_kp{kp_firmware:g}_v{vin:g}"
-    path = BENCH_DIR / f"{name}.xml"
-    BENCH_DIR.mkdir(parents=True, exist_ok=True)
+    path = Path(bench_dir) / f"{name}.xml"
+    path.parent.mkdir(parents=True, exist_ok=True)
     xml = pendulum_xml(mass, length, kp, kv, name=name)
     header = (
         f"<!-- {motor}: kp_firmware {kp_firmware:g}, Vin {vin:g} V -> kp {kp:.5g} Nm/rad, "
@@ -111,13 +113,13 @@ HEBI_VEL_KP = 0.05  # PWM per rad/s, HEBI's shipped velocity gain; x peak torque
 HEBI_OUTPUT_INERTIA = 5e-4  # kg m^2, unloaded output: order of magnitude only (assumed)
 
 
-def hebi_bench() -> Path:
+def hebi_bench(bench_dir: Path = BENCH_DIR) -> Path:
     """Nominal model of the unloaded HEBI X-series actuator of the example log: an ideal servo
     (position kp, velocity actuator on qd_cmd - qd) on a small output inertia."""
     kv = HEBI_VEL_KP * HEBI_PEAK_TORQUE
     inertia = " ".join([f"{HEBI_OUTPUT_INERTIA:g}"] * 3)
-    path = BENCH_DIR / "hebi_x5_1_unloaded.xml"
-    BENCH_DIR.mkdir(parents=True, exist_ok=True)
+    path = Path(bench_dir) / "hebi_x5_1_unloaded.xml"
+    path.parent.mkdir(parents=True, exist_ok=True)
     text = f"""<mujoco model="hebi_x5_1_unloaded">
   <!-- nominal unloaded HEBI X5-1 output written by helom.sim2real.benches: ideal servo,
        kp {HEBI_KP:g} Nm/rad (HEBI Daisy position gain), velocity kv {kv:g} Nm s/rad

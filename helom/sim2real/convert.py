@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from helom.sim2real.benches import HEBI_JOINT, PENDULUM_JOINT, bam_bench, hebi_bench
+from helom.sim2real.benches import BENCH_DIR, HEBI_JOINT, PENDULUM_JOINT, bam_bench, hebi_bench
 from helom.sim2real.recording import RecordingError, save_recording
 
 BAM_HEADER = ("mass", "length", "kp", "vin", "motor", "trajectory")
 BAM_ENTRY = ("timestamp", "goal_position", "position", "speed", "torque_enable")
 
 
-def convert_bam(src: Path, out_dir: Path) -> Path:
+def convert_bam(src: Path, out_dir: Path, bench_dir: Path = BENCH_DIR) -> Path:
     """One BAM pendulum JSON -> out_dir/<motor>_<trajectory>_kp<kp>_<stem>.npz."""
     src = Path(src)
     try:
@@ -77,7 +77,7 @@ HEBI_COLUMNS = (
 )
 
 
-def convert_hebi(src: Path, out_dir: Path) -> Path:
+def convert_hebi(src: Path, out_dir: Path, bench_dir: Path = BENCH_DIR) -> Path:
     """The HEBI X-series CSV -> out_dir/hebi_x5_<stem>.npz (position, velocity, effort logged)."""
     src = Path(src)
     try:
@@ -96,7 +96,7 @@ def convert_hebi(src: Path, out_dir: Path) -> Path:
         c("position_command"),
         c("position"),
         [HEBI_JOINT],
-        hebi_bench().resolve(),
+        hebi_bench(bench_dir).resolve(),
         dt,
         extra_meta={"source": str(src), "t0_unix": float(d["t"][0])},
         qd=c("velocity"),
@@ -106,9 +106,9 @@ def convert_hebi(src: Path, out_dir: Path) -> Path:
     )
 
 
-def convert_all(real_dir: Path, out_dir: Path) -> list[Path]:
+def convert_all(real_dir: Path, out_dir: Path, bench_dir: Path = BENCH_DIR) -> list[Path]:
     real_dir = Path(real_dir)
-    out = [convert_bam(p, out_dir) for p in sorted((real_dir / "bam_xl330").glob("*.json"))]
-    out += [convert_bam(p, out_dir) for p in sorted((real_dir / "bam_sts3250").glob("*.json"))]
-    out += [convert_hebi(p, out_dir) for p in sorted((real_dir / "hebi_x_series").glob("*.csv"))]
+    out = [convert_bam(p, out_dir, bench_dir) for p in sorted((real_dir / "bam_xl330").glob("*.json"))]
+    out += [convert_bam(p, out_dir, bench_dir) for p in sorted((real_dir / "bam_sts3250").glob("*.json"))]
+    out += [convert_hebi(p, out_dir, bench_dir) for p in sorted((real_dir / "hebi_x_series").glob("*.csv"))]
     return out

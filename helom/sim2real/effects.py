@@ -205,7 +205,7 @@ LIBRARY: dict[str, Effect] = {
                     "armature",
                     "kg m^2",
                     True,
-                    lambda s: (1e-6 * s.inertia, 50 * s.inertia),
+                    lambda s: (1e-6 * s.inertia, 10 * s.inertia),
                     lambda s: [0.1 * s.inertia, 0.5 * s.inertia, 2 * s.inertia],
                 )
             ],

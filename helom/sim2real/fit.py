@@ -318,8 +318,19 @@ class Problem:
                 break
             # each row's own segment error: normalise per segment (the offsets are per segment)
             w = np.repeat(self.objective_weights(sse).reshape(-1), len(self.data.joint_names))
-            x = adam.step(x, gx * w[:, None], it)
+            x = self.clip_state(adam.step(x, gx * w[:, None], it))
         return best_sse, x
+
+    def state_bound(self) -> np.ndarray:
+        """Largest initial-state offsets (velocity, rotor position, rotor velocity) a segment may take:
+        enough for the noise of a measured or estimated velocity, too little to let a segment coast
+        on a made-up velocity (which would favour sluggish, high-inertia models)."""
+        speed = max(float(np.mean([np.std(r.vel) for r in self.data.recs])), 1e-3)
+        return np.array([0.1 * speed, 0.05, 0.3 * speed])
+
+    def clip_state(self, x: np.ndarray) -> np.ndarray:
+        b = self.state_bound()
+        return np.clip(x, -b, b)
 
 
 class _Adam:
@@ -478,7 +489,7 @@ def fit(
             dpdu = np.array([configs[k][jn][e][p.name] if p.log else p.scale(s) for jn, e, p, s in pl])
             u[k] = adams[k].step(u[k], g * dpdu, it, lr_scale[k] * sched)
         ok = np.repeat(np.isfinite(mse), rows_per)[:, None]
-        x0 = np.where(ok, adam_x.step(x0, gx, it), 0.0)
+        x0 = np.where(ok, problem.clip_state(adam_x.step(x0, gx, it)), 0.0)
     results = []
     for ci, (effects, _) in enumerate(candidates):
         ks = [k for k, o in enumerate(owners) if o == ci]

@@ -50,15 +50,18 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
             f"**No library effect explains the gap well** (best set {v['tried_effects'] or 'none'} explains "
             f"{100 * v['explained']:.0f} % of the validation error, below the threshold): no effect is named."
         )
-    fb = report.get("fallback")
+    fb = report.get("actuator_net")
     if fb:
         tr = fb["heldout_torque_rmse"]
+        what = "Fallback, learned" if report.get("fallback") else "Learned"
         L += [
             "",
-            f"Fallback, learned actuator model (MLP on error/velocity history, torque targets: "
-            f"{fb['torque_source']}): held-out position RMSE {fb['gap_after_actuator_net']:.4g} rad; "
-            f"torque RMSE ideal PD {tr['ideal_pd']:.4g}, fitted PD {tr['fitted_pd']:.4g}, "
-            f"network {tr['actuator_net']:.4g} Nm.",
+            f"{what} actuator model (one MLP per actuator on a {report['options']['net_history']}-sample "
+            f"history of position error and velocity, after Hwangbo et al.; torque targets: "
+            f"{fb['torque_source']}): held-out torque RMSE ideal PD {tr['ideal_pd']:.4g} Nm, "
+            f"least-squares PD {tr['fitted_pd']:.4g} Nm, network **{tr['actuator_net']:.4g} Nm**; "
+            f"held-out position RMSE with the network driving the MuJoCo replay "
+            f"{fb['gap_after_actuator_net']:.4g} rad (nominal {report['gap_before']:.4g} rad).",
         ]
     v = report["validation"]
     L += [

@@ -25,7 +25,7 @@ from scipy import stats
 
 from helom.sim2real import actuator_net as an
 from helom.sim2real.effects import EFFECT_NAMES, LIBRARY
-from helom.sim2real.fit import Config, Dataset, FitResult, Problem, fit
+from helom.sim2real.fit import Config, Dataset, FitResult, Problem, Segment, fit
 from helom.sim2real.model_writer import updated_model, write_actuator_params, write_updated_model
 from helom.sim2real.nominal import extract, velocity_estimate
 from helom.sim2real.recording import Recording, load_recordings
@@ -36,7 +36,7 @@ from helom.sim2real.replay import replay_signals
 @dataclass
 class Options:
     holdout_frac: float = 0.3
-    segment: float = 0.5  # s, length of a fitting segment
+    segment: float | None = None  # s, fitting segment length; None: 2 natural periods, 0.5-2 s
     burn_in: float = 0.05  # s at the start of each segment left out of the loss
     iters: int = 150
     lr: float = 0.2
@@ -48,6 +48,7 @@ class Options:
     explain_min: float = 0.5
     net_history: int = 3
     net_steps: int = 1500
+    actuator_net: bool = False  # also train and score the actuator network when effects explain the gap
     plots: bool = True
 
 
@@ -77,6 +78,13 @@ def _split(recs: list[Recording], test: list[Recording] | None, frac: float):
         train.append(r.slice(0, i))
         held.append(HeldOut(r, i, len(r.t)))
     return train, held
+
+
+def _auto_segment(scales) -> float:
+    """Two natural periods of the nominal servo + link (2 pi sqrt(I / kp)), within 0.5-2 s: long
+    enough that a segment tests the dynamics rather than its initial state."""
+    periods = [2 * np.pi * np.sqrt(s.inertia / max(s.kp, 1e-12)) for s in scales]
+    return float(np.clip(2 * np.median(periods), 0.5, 2.0))
 
 
 def _segments_split(data: Dataset, seg: float) -> tuple[list, list]:
@@ -175,11 +183,15 @@ def run_workflow(
     # -- name -----------------------------------------------------------------------------------
     data = Dataset(train)
     scales = data.scales(list(range(len(train))))
-    fit_s, val_s = _segments_split(data, opts.segment)
+    seg_len = opts.segment or _auto_segment(scales)
+    fit_s, val_s = _segments_split(data, seg_len)
     if len(val_s) < 3:
         raise ValueError(
-            f"only {len(val_s)} validation segments of {opts.segment} s: give longer or more recordings"
+            f"only {len(val_s)} validation segments of {seg_len:.2g} s: give longer or more recordings"
         )
+    # whole training recordings from their first sample: the long-horizon check of every step
+    p_long = Problem(data, [Segment(i, 0, len(r.rec.t)) for i, r in enumerate(data.recs)], 0.0)
+    long_mse = lambda cfg: float(p_long.mse(p_long.evaluate([cfg])[0])[0])  # noqa: E731
     pf, pv = Problem(data, fit_s, opts.burn_in), Problem(data, val_s, opts.burn_in)
     pf.eps2 = pv.eps2 = eps2 = max(sigma, 1e-6) ** 2
     gm = lambda sse: np.exp(pv.objective(sse))  # noqa: E731  geometric-mean segment MSE (+ eps2)
@@ -217,6 +229,7 @@ def run_workflow(
         return entries, seg_v, val
 
     cur_val, cur_score = val_nominal, val_nominal
+    cur_long = long_mse({})
     for rnd in range(1, opts.max_effects + 1):
         if current and np.sqrt(cur_val) <= opts.stop_ratio * sigma:
             log(f"round {rnd}: validation RMSE {np.sqrt(cur_val):.3g} is at the noise floor: stop")
@@ -248,7 +261,18 @@ def run_workflow(
             )
             rounds.append({"round": rnd, "best": e["added"], "accepted": False})
             break
-        kb = min(sig, key=lambda k: entries[k]["val_score"])
+        # the best significant candidate that also improves whole-recording replays of the training
+        # data: short segments with fitted initial states can favour models that drift over long runs
+        kb = None
+        for k in sorted(sig, key=lambda k: entries[k]["val_score"]):
+            entries[k]["train_long_rmse"] = float(np.sqrt(long_mse(results[k].config)))
+            if entries[k]["train_long_rmse"] ** 2 < cur_long:
+                kb = k
+                break
+        if kb is None:
+            log(f"round {rnd}: significant candidates all worsen whole-recording replays: stop")
+            rounds.append({"round": rnd, "best": entries[best_any]["added"], "accepted": False})
+            break
         e = entries[kb]
         log(
             f"round {rnd}: +{e['added']} val rmse {e['val_rmse']:.4g} (improvement "
@@ -256,7 +280,7 @@ def run_workflow(
         )
         rounds.append({"round": rnd, "best": e["added"], "accepted": True})
         current, cur_cfg, seg_cur = results[kb].effects, results[kb].config, seg_v[kb]
-        cur_val, cur_score = float(val[kb]), e["val_score"]
+        cur_val, cur_score, cur_long = float(val[kb]), e["val_score"], e["train_long_rmse"] ** 2
         for _ in range(2 if len(current) >= 2 else 0):
             # swap / drop step: an earlier choice may only have stood in for an effect found later
             swaps, added = [], []
@@ -274,10 +298,14 @@ def run_workflow(
             ks = min(range(len(ent_s)), key=lambda k: ent_s[k]["val_score"])
             if ent_s[ks]["val_score"] >= cur_score:
                 break
+            ent_s[ks]["train_long_rmse"] = float(np.sqrt(long_mse(res_s[ks].config)))
+            if ent_s[ks]["train_long_rmse"] ** 2 > cur_long:
+                break
             log(f"round {rnd}: {ent_s[ks]['added']} (val rmse {ent_s[ks]['val_rmse']:.4g})")
             rounds.append({"round": rnd, "swap": ent_s[ks]["added"]})
             current, cur_cfg, seg_cur = res_s[ks].effects, res_s[ks].config, seg_s[ks]
             cur_val, cur_score = float(val_s[ks]), ent_s[ks]["val_score"]
+            cur_long = ent_s[ks]["train_long_rmse"] ** 2
             if len(current) < 2:
                 break
     val_final = float(gm(pv.refine([cur_cfg])[0])[0]) if current else val_nominal
@@ -309,10 +337,13 @@ def run_workflow(
         entry["heldout_rmse"] = _pooled_rmse([s["q"] - m for s, m in zip(sims, meas, strict=True)])
     held_regimes = _regimes_heldout(held, nominal_held, updated_held, models)
 
-    fallback = None
+    fallback = net_eval = None
     if gap_significant and not explains_well:
         log("no library effect explains the gap well: training the actuator network instead")
-        fallback = _fallback_net(train, held, models, meas, opts, out_dir)
+    if opts.actuator_net or (gap_significant and not explains_well):
+        net_eval = _actuator_net_eval(train, held, models, meas, opts, out_dir)
+        if gap_significant and not explains_well:
+            fallback = net_eval
 
     report = {
         "recordings": [str(r.path) for r in recs],
@@ -332,6 +363,9 @@ def run_workflow(
             "tried_effects": list(current),
             "segments_fit": len(fit_s),
             "segments_val": len(val_s),
+            "segment_length": seg_len,
+            "train_long_rmse_nominal": float(np.sqrt(long_mse({}))),
+            "train_long_rmse_final": float(np.sqrt(cur_long)),
         },
         "candidates": candidates_report,
         "rounds": rounds,
@@ -340,6 +374,7 @@ def run_workflow(
         "updated_models": {str(k): str(v) for k, v in written.items()},
         "notes": notes,
         "fallback": fallback,
+        "actuator_net": net_eval,
         "options": vars(opts),
         "seconds": time.time() - t_start,
     }
@@ -414,7 +449,8 @@ def _regimes_heldout(held, nominal_held, updated_held, models) -> dict:
     return regime_table({"nominal": np.concatenate(res_n), "updated": np.concatenate(res_u)}, masks)
 
 
-def _fallback_net(train, held, models, meas, opts: Options, out_dir: Path) -> dict:
+def _actuator_net_eval(train, held, models, meas, opts: Options, out_dir: Path) -> dict:
+    """Part 4: the actuator network trained on the training data, scored on the held-out data."""
     import torch
 
     hdt = float(np.median([r.control_dt for r in train]))

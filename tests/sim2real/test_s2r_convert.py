@@ -1,0 +1,51 @@
+"""Converters of the real logs (read-only) to the measured-log format."""
+
+import hashlib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from helom.sim2real.benches import SERVOS
+from helom.sim2real.convert import convert_bam, convert_hebi
+from helom.sim2real.recording import load_recording
+
+REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"  # the project's shared/ data
+
+
+def _digest(p: Path) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+def test_bam(tmp_path):
+    src = sorted((REAL / "bam_xl330").glob("*.json"))
+    lift = next(p for p in src if "lift_and_drop" in p.read_text())
+    before = _digest(lift)
+    rec = load_recording(convert_bam(lift, tmp_path, bench_dir=tmp_path / "benches"))
+    assert _digest(lift) == before
+    assert rec.joint_names == ["pendulum"] and rec.qd is not None and rec.tau is None
+    assert np.all(np.diff(rec.t) > 0) and 0.003 < rec.control_dt < 0.01
+    assert 0.1 < rec.servo_on.mean() < 0.5  # lift_and_drop switches the servo off for the drop
+    m = mujoco.MjModel.from_xml_path(str(rec.model_path))
+    assert m.body_mass.sum() == pytest.approx(rec.meta["mass"])
+    kp = SERVOS["xl330"].kp(rec.meta["kp_firmware"], rec.meta["vin"])
+    assert m.actuator_gainprm[0, 0] == pytest.approx(kp, rel=1e-6)
+
+
+def test_sts3250_and_kp_mapping(tmp_path):
+    src = sorted((REAL / "bam_sts3250").glob("*.json"))[0]
+    rec = load_recording(convert_bam(src, tmp_path, bench_dir=tmp_path / "benches"))
+    assert 0.01 < rec.control_dt < 0.03
+    # documented mappings (helom/sim2real/benches.py)
+    assert SERVOS["xl330"].kp(100, 7.4) == pytest.approx(0.4429, rel=1e-3)
+    assert SERVOS["sts3250"].kp(32, 12.0) == pytest.approx(25.5, rel=1e-2)
+
+
+def test_hebi(tmp_path):
+    src = next((REAL / "hebi_x_series").glob("*.csv"))
+    rec = load_recording(convert_hebi(src, tmp_path, bench_dir=tmp_path / "benches"))
+    assert rec.tau is not None and rec.qd_cmd is not None and len(rec.t) == 999
+    assert rec.t[0] == 0 and rec.t[-1] == pytest.approx(9.98, abs=0.01)
+    # effort = -40 x deflection in this log (SOURCES.md): the logged torque is the spring's
+    assert np.abs(rec.tau).max() < 0.1
