@@ -37,8 +37,12 @@ def bench(num_envs: int, device: str, steps: int) -> dict:
         wp.synchronize_device(env.sim.device)
         dt = time.perf_counter() - t0
     env.sim.check_overflow()
-    return {"num_envs": num_envs, "device": env.sim.device, "env_steps_per_s": num_envs * steps / dt,
-            "physics_steps_per_s": num_envs * steps * env.sim.cfg.decimation / dt}
+    return {
+        "num_envs": num_envs,
+        "device": env.sim.device,
+        "env_steps_per_s": num_envs * steps / dt,
+        "physics_steps_per_s": num_envs * steps * env.sim.cfg.decimation / dt,
+    }
 
 
 def main() -> None:
@@ -54,7 +58,10 @@ def main() -> None:
         r.update(date=date.today().isoformat(), torch=torch.__version__)
         if a.device != "cpu":
             r["gpu"] = torch.cuda.get_device_name(0)
-        print(f"num_envs {n:6d}  env steps/s {r['env_steps_per_s']:12,.0f}  physics steps/s {r['physics_steps_per_s']:12,.0f}")
+        print(
+            f"num_envs {n:6d}  env steps/s {r['env_steps_per_s']:12,.0f}  "
+            f"physics steps/s {r['physics_steps_per_s']:12,.0f}"
+        )
         if a.out:
             with open(a.out, "a") as f:
                 f.write(json.dumps(r) + "\n")

@@ -1,7 +1,7 @@
 """Benchmark the batched simulator: physics steps/s and control steps/s (robot + object, PD at home).
 
-    python scripts/bench_sim.py --device cpu --nworld 16 64 256 --mujoco
-    python scripts/bench_sim.py --device cuda --nworld 1024 4096 16384
+python scripts/bench_sim.py --device cpu --nworld 16 64 256 --mujoco
+python scripts/bench_sim.py --device cuda --nworld 1024 4096 16384
 """
 
 from __future__ import annotations
@@ -52,8 +52,13 @@ def bench_mujoco(steps: int) -> dict:
     for _ in range(n):
         mujoco.mj_step(m, d)
     dt = time.perf_counter() - t0
-    return {"backend": "mujoco (C, 1 thread)", "device": "cpu", "nworld": 1, "physics_steps_per_s": n / dt,
-            "control_steps_per_s": steps / dt}
+    return {
+        "backend": "mujoco (C, 1 thread)",
+        "device": "cpu",
+        "nworld": 1,
+        "physics_steps_per_s": n / dt,
+        "control_steps_per_s": steps / dt,
+    }
 
 
 def main() -> None:
@@ -69,14 +74,21 @@ def main() -> None:
     rows = [bench_warp(n, a.device, steps) for n in a.nworld]
     if a.mujoco:
         rows.append(bench_mujoco(2000))
-    meta = {"date": date.today().isoformat(), "host": platform.node(), "torch": torch.__version__,
-            "warp": wp.__version__, "mujoco": mujoco.__version__}
+    meta = {
+        "date": date.today().isoformat(),
+        "host": platform.node(),
+        "torch": torch.__version__,
+        "warp": wp.__version__,
+        "mujoco": mujoco.__version__,
+    }
     if a.device != "cpu":
         meta["gpu"] = torch.cuda.get_device_name(0)
     print(f"{'backend':22} {'device':8} {'nworld':>7} {'physics steps/s':>16} {'control steps/s':>16}")
     for r in rows:
-        print(f"{r['backend']:22} {r['device']:8} {r['nworld']:7d} {r['physics_steps_per_s']:16,.0f} "
-              f"{r['control_steps_per_s']:16,.0f}")
+        print(
+            f"{r['backend']:22} {r['device']:8} {r['nworld']:7d} {r['physics_steps_per_s']:16,.0f} "
+            f"{r['control_steps_per_s']:16,.0f}"
+        )
     if a.out:
         with open(a.out, "a") as f:
             for r in rows:

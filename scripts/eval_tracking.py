@@ -51,8 +51,16 @@ def measured(env: ControllerEnv, col: int) -> torch.Tensor:
     return env.feet.foot_pos_torch[:, foot, axis]
 
 
-def evaluate_row(env: ControllerEnv, driver: PolicyDriver, col: int, rng: tuple[float, float], mode: str,
-                 seconds: float, hold: float, settle: float) -> np.ndarray:
+def evaluate_row(
+    env: ControllerEnv,
+    driver: PolicyDriver,
+    col: int,
+    rng: tuple[float, float],
+    mode: str,
+    seconds: float,
+    hold: float,
+    settle: float,
+) -> np.ndarray:
     low, high = np.zeros(9, np.float32), np.zeros(9, np.float32)
     default = env.commands.cmd_default.numpy()[0]
     lo, hi = rng if mode == "offset" else (rng[0] - default[col], rng[1] - default[col])
@@ -76,7 +84,9 @@ def evaluate_row(env: ControllerEnv, driver: PolicyDriver, col: int, rng: tuple[
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", type=Path, required=True, help="exported controller policy.pt (sidecar beside)")
+    p.add_argument(
+        "--policy", type=Path, required=True, help="exported controller policy.pt (sidecar beside)"
+    )
     p.add_argument("--device", default="cpu")
     p.add_argument("--num-envs", type=int, default=None)
     p.add_argument("--seconds", type=float, default=20.0)
@@ -96,16 +106,37 @@ def main() -> None:
     print(f"{'Metric':18} {'Range':22} {'sim mean|e| [min e, max e]':34} paper HeLoM")
     for metric, label, col, rng, mode, paper in ROWS:
         e = evaluate_row(env, driver, col, rng, mode, a.seconds, a.hold, a.settle)
-        r = {"metric": metric, "range": label, "mean_abs": float(np.abs(e).mean()), "min": float(e.min()),
-             "max": float(e.max()), "samples": int(e.size), "paper_mean_abs": paper,
-             "meets_paper": bool(np.abs(e).mean() <= paper)}
+        r = {
+            "metric": metric,
+            "range": label,
+            "mean_abs": float(np.abs(e).mean()),
+            "min": float(e.min()),
+            "max": float(e.max()),
+            "samples": int(e.size),
+            "paper_mean_abs": paper,
+            "meets_paper": bool(np.abs(e).mean() <= paper),
+        }
         rows.append(r)
-        print(f"{metric:18} {label:22} {r['mean_abs']:.3f} [{r['min']:.3f}, {r['max']:.3f}]"
-              f"{'':12} {paper:.3f} {'ok' if r['meets_paper'] else 'MISS'}")
+        print(
+            f"{metric:18} {label:22} {r['mean_abs']:.3f} [{r['min']:.3f}, {r['max']:.3f}]"
+            f"{'':12} {paper:.3f} {'ok' if r['meets_paper'] else 'MISS'}"
+        )
     if a.out:
         a.out.parent.mkdir(parents=True, exist_ok=True)
-        a.out.write_text(json.dumps({"policy": str(a.policy), "num_envs": n, "seconds": a.seconds,
-                                     "hold": a.hold, "settle": a.settle, "seed": a.seed, "rows": rows}, indent=2))
+        a.out.write_text(
+            json.dumps(
+                {
+                    "policy": str(a.policy),
+                    "num_envs": n,
+                    "seconds": a.seconds,
+                    "hold": a.hold,
+                    "settle": a.settle,
+                    "seed": a.seed,
+                    "rows": rows,
+                },
+                indent=2,
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -39,12 +39,22 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--save-interval", type=int, default=50)
     p.add_argument("--steps-per-env", type=int, default=24)
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar (console lines only)")
-    p.add_argument("--max-minutes", type=float, default=None,
-                   help="stop (with a checkpoint) once this much wall time has passed, even before --iterations")
-    p.add_argument("--controller", type=Path, default=None, help="planner stage: frozen controller checkpoint")
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="stop (with a checkpoint) once this much wall time has passed, even before --iterations",
+    )
+    p.add_argument(
+        "--controller", type=Path, default=None, help="planner stage: frozen controller checkpoint"
+    )
     p.add_argument("--no-curriculum", action="store_true", help="planner ablation: w/o curriculum")
-    p.add_argument("--no-turn-reward", action="store_true", help="planner ablation: w/o r_obj_turn (key reward)")
-    p.add_argument("--no-phase-weights", action="store_true", help="planner ablation: w/o lambda_turn, lambda_push")
+    p.add_argument(
+        "--no-turn-reward", action="store_true", help="planner ablation: w/o r_obj_turn (key reward)"
+    )
+    p.add_argument(
+        "--no-phase-weights", action="store_true", help="planner ablation: w/o lambda_turn, lambda_push"
+    )
     p.add_argument("--no-smoothness", action="store_true", help="planner ablation: w/o L2C2 smoothness loss")
     return p.parse_args(argv)
 
@@ -101,8 +111,12 @@ def build_controller(device: str, num_envs: int, a: argparse.Namespace, log_dir:
 
     env_cfg = ControllerEnvConfig(num_envs=num_envs, device=device, seed=a.seed)
     env = ControllerEnv(env_cfg)
-    cfg = controller_config(seed=a.seed, save_interval=a.save_interval, num_steps_per_env=a.steps_per_env,
-                            progress_bar=not a.no_progress)
+    cfg = controller_config(
+        seed=a.seed,
+        save_interval=a.save_interval,
+        num_steps_per_env=a.steps_per_env,
+        progress_bar=not a.no_progress,
+    )
     runner = OnPolicyRunner(env, cfg, log_dir=log_dir, env_cfg=dataclasses.asdict(env_cfg))
     return runner, env
 

@@ -20,7 +20,9 @@ def model() -> mujoco.MjModel:
 
 def test_mass_and_joints(model):
     assert 20.0 <= model.body_subtreemass[1] <= 21.0
-    hinges = [model.joint(j).name for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    hinges = [
+        model.joint(j).name for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+    ]
     assert hinges == HEBI_ORDER == list(JOINT_NAMES)
     assert [model.actuator(i).name for i in range(model.nu)] == HEBI_ORDER
     # each actuator drives the joint of its name, kp=100, kd=2, HEBI torque limits

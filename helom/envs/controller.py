@@ -23,7 +23,13 @@ from helom.sim.reset import reset_state_kernel
 from kernels.commands import CommandConfig, CommandSampler, command_default
 from kernels.domain_rand import DomainRandConfig, DomainRandomizer
 from kernels.observations import ControllerObs, FootPosBase, PrivilegedObs
-from kernels.rewards import REWARD_TERMS, ControllerReward, ControllerRewardConfig, Termination, TerminationConfig
+from kernels.rewards import (
+    REWARD_TERMS,
+    ControllerReward,
+    ControllerRewardConfig,
+    Termination,
+    TerminationConfig,
+)
 
 FRONT_FEET = ("L1_foot", "L2_foot")  # the two pushing legs (left front, right front)
 ALL_FEET = tuple(f"L{n}_foot" for n in range(1, 7))
@@ -100,8 +106,14 @@ class ControllerEnv:
         cfg.randomization = _with_seed(cfg.randomization, seed * 7919 + 2)
         scene = scene or SceneConfig(with_object=False)
         self.sim = BatchedSim(
-            SimConfig(nworld=cfg.num_envs, device=cfg.device, nconmax=cfg.nconmax, njmax=cfg.njmax,
-                      use_graph=False, scene=scene)
+            SimConfig(
+                nworld=cfg.num_envs,
+                device=cfg.device,
+                nconmax=cfg.nconmax,
+                njmax=cfg.njmax,
+                use_graph=False,
+                scene=scene,
+            )
         )
         sim, mjm, n = self.sim, self.sim.mjm, cfg.num_envs
         self.num_envs, self.num_actions = n, mjm.nu
@@ -135,23 +147,56 @@ class ControllerEnv:
             self.actuator_id_wp = wp.array(self.actuator_id, dtype=int)
             self.joint_qposadr_wp = wp.array(self.joint_qposadr, dtype=int)
             self.home_qpos = wp.array(mjm.key_qpos[sim.home_key], dtype=float)
-        self.commands = CommandSampler(n, cfg.commands, cmd_default=command_default(self.default_foot_pos[:2]),
-                                       device=dev)
-        self.randomizer = DomainRandomizer(sim.m, n, cfg.randomization, com_bodyid=base, device=dev)
+        self.commands = CommandSampler(
+            n, cfg.commands, cmd_default=command_default(self.default_foot_pos[:2]), device=dev
+        )
+        # Table IV randomizes the robot (and the ground it walks on), never the object of a Planner scene.
+        robot_bodies = [b for b in range(1, mjm.nbody) if mjm.body_rootid[b] == base]
+        robot_geoms = [
+            g for g in range(mjm.ngeom) if mjm.geom_bodyid[g] in robot_bodies or mjm.geom_bodyid[g] == 0
+        ]
+        self.randomizer = DomainRandomizer(
+            sim.m,
+            n,
+            cfg.randomization,
+            com_bodyid=base,
+            geom_id=robot_geoms,
+            body_id=robot_bodies,
+            device=dev,
+        )
         self.feet = FootPosBase(n, base_bodyid=base, foot_siteid=foot_sites, device=dev)
         ncmd = self.commands.ncmd
         self.obs = ControllerObs(
-            n, base_qposadr=self.base_qposadr, base_dofadr=self.base_dofadr, joint_qposadr=self.joint_qposadr,
-            joint_dofadr=self.joint_dofadr, default_joint_pos=self.default_joint_pos, ncmd=ncmd,
-            obs_scale=cfg.obs_scales.vector(len(joints), ncmd), device=dev,
+            n,
+            base_qposadr=self.base_qposadr,
+            base_dofadr=self.base_dofadr,
+            joint_qposadr=self.joint_qposadr,
+            joint_dofadr=self.joint_dofadr,
+            default_joint_pos=self.default_joint_pos,
+            ncmd=ncmd,
+            obs_scale=cfg.obs_scales.vector(len(joints), ncmd),
+            device=dev,
         )
-        self.priv = PrivilegedObs(n, base_qposadr=self.base_qposadr, base_dofadr=self.base_dofadr,
-                                  foot_touch_adr=touch, nparam=self.randomizer.params.shape[1], device=dev)
+        self.priv = PrivilegedObs(
+            n,
+            base_qposadr=self.base_qposadr,
+            base_dofadr=self.base_dofadr,
+            foot_touch_adr=touch,
+            nparam=self.randomizer.params.shape[1],
+            device=dev,
+        )
         self.reward = ControllerReward(
-            n, cfg.rewards, base_qposadr=self.base_qposadr, base_dofadr=self.base_dofadr,
-            joint_qposadr=self.joint_qposadr, joint_dofadr=self.joint_dofadr,
-            default_joint_pos=self.default_joint_pos, tracked_foot=[0, 1], lift_touch_adr=touch[:2],
-            actuator_id=self.actuator_id, device=dev,
+            n,
+            cfg.rewards,
+            base_qposadr=self.base_qposadr,
+            base_dofadr=self.base_dofadr,
+            joint_qposadr=self.joint_qposadr,
+            joint_dofadr=self.joint_dofadr,
+            default_joint_pos=self.default_joint_pos,
+            tracked_foot=[0, 1],
+            lift_touch_adr=touch[:2],
+            actuator_id=self.actuator_id,
+            device=dev,
         )
         self.termination = Termination(n, cfg.termination, base_qposadr=self.base_qposadr, device=dev)
 
@@ -159,7 +204,11 @@ class ControllerEnv:
         self.action_in_t = wp.to_torch(self.action_in)
         self.finished_sum_t = wp.to_torch(self.finished_sum)
         self.finished_len_t = wp.to_torch(self.finished_len)
-        self.obs_dims = {"policy": self.obs.nobs, "critic": self.obs.nobs + self.priv.npriv, "estimator_target": 3}
+        self.obs_dims = {
+            "policy": self.obs.nobs,
+            "critic": self.obs.nobs + self.priv.npriv,
+            "estimator_target": 3,
+        }
         self._critic = torch.zeros((n, self.obs_dims["critic"]), device=self.device)
         self._graph = None
         self._use_graph = dev != "cpu"
@@ -178,6 +227,11 @@ class ControllerEnv:
             if not self.cfg.external_commands:
                 self.commands.resample(mask)
             self._observe()
+        # Spread the first episodes over the time limit: otherwise every env times out on the same step,
+        # for ever after, and each of those steps is a spike in the returns and the value loss.
+        gen = torch.Generator().manual_seed(int(self.cfg.seed))
+        start = torch.randint(0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32)
+        wp.to_torch(self.episode_step).copy_(start)
         return self._obs_dict()
 
     def step(self, actions: torch.Tensor):
@@ -203,20 +257,41 @@ class ControllerEnv:
     # ---- the step, as Warp launches only (captured on the GPU) ---------------------------------------
     def _step_kernels(self) -> None:
         sim, n, nu = self.sim, self.num_envs, self.num_actions
-        wp.launch(K.apply_action, dim=(n, nu),
-                  inputs=[self.actuator_id_wp, self.default_joint_pos_wp, self.cfg.action_scale,
-                          self.cfg.action_clip, self.action_in], outputs=[self.action, sim.d.ctrl])
+        wp.launch(
+            K.apply_action,
+            dim=(n, nu),
+            inputs=[
+                self.actuator_id_wp,
+                self.default_joint_pos_wp,
+                self.cfg.action_scale,
+                self.cfg.action_clip,
+                self.action_in,
+            ],
+            outputs=[self.action, sim.d.ctrl],
+        )
         sim._substeps()
         wp.launch(K.episode_step_count, dim=n, outputs=[self.episode_step])
         d = sim.d
         self.feet.compute(d.xpos, d.xquat, d.site_xpos)
-        self.reward.compute(d.qpos, d.qvel, self.feet.foot_pos, self.commands.command, d.sensordata,
-                            d.actuator_force, self.action, self.last_action)
+        self.reward.compute(
+            d.qpos,
+            d.qvel,
+            self.feet.foot_pos,
+            self.commands.command,
+            d.sensordata,
+            d.actuator_force,
+            self.action,
+            self.last_action,
+        )
         wp.launch(K.copy_rows, dim=(n, nu), inputs=[self.action], outputs=[self.last_action])
         self.termination.compute(d.qpos, self.episode_step)
         done = self.termination.done
-        wp.launch(K.finish_episodes, dim=n, inputs=[done, self.reward.episode_sum],
-                  outputs=[self.episode_step, self.finished_sum, self.finished_len, self.last_action])
+        wp.launch(
+            K.finish_episodes,
+            dim=n,
+            inputs=[done, self.reward.episode_sum],
+            outputs=[self.episode_step, self.finished_sum, self.finished_len, self.last_action],
+        )
         self._reset_worlds(done)
         if not self.cfg.external_commands:
             self.commands.step(done)
@@ -224,13 +299,26 @@ class ControllerEnv:
 
     def _reset_worlds(self, mask: wp.array) -> None:
         sim = self.sim
-        wp.launch(K.initial_state, dim=self.num_envs,
-                  inputs=[int(self.cfg.seed) * 7919 + 3, self.base_qposadr, self.joint_qposadr_wp,
-                          self.cfg.init_yaw_range, self.cfg.init_joint_noise, self.home_qpos, mask],
-                  outputs=[self.init_counter, sim.reset_qpos])
-        wp.launch(reset_state_kernel, dim=self.num_envs,
-                  inputs=[sim.mjm.nq, sim.mjm.nv, sim.mjm.nu, mask, sim.reset_qpos, sim.home_ctrl],
-                  outputs=[sim.d.qpos, sim.d.qvel, sim.d.ctrl, sim.d.qacc_warmstart])
+        wp.launch(
+            K.initial_state,
+            dim=self.num_envs,
+            inputs=[
+                int(self.cfg.seed) * 7919 + 3,
+                self.base_qposadr,
+                self.joint_qposadr_wp,
+                self.cfg.init_yaw_range,
+                self.cfg.init_joint_noise,
+                self.home_qpos,
+                mask,
+            ],
+            outputs=[self.init_counter, sim.reset_qpos],
+        )
+        wp.launch(
+            reset_state_kernel,
+            dim=self.num_envs,
+            inputs=[sim.mjm.nq, sim.mjm.nv, sim.mjm.nu, mask, sim.reset_qpos, sim.home_ctrl],
+            outputs=[sim.d.qpos, sim.d.qvel, sim.d.ctrl, sim.d.qacc_warmstart],
+        )
         if self.cfg.domain_rand:
             self.randomizer.randomize(mask)
         self.reward.reset(mask, sim.d.qvel)
@@ -278,8 +366,14 @@ class ControllerEnv:
         from helom.deploy.sidecar import build_sidecar_from_model
 
         return build_sidecar_from_model(
-            self.sim.mjm, self.obs.obs_scale.numpy(), self.cfg.action_scale, self.cfg.action_clip,
-            control_rate_hz=1.0 / self.dt, joint_names=JOINT_NAMES, base_joint="root", foot_sites=ALL_FEET,
+            self.sim.mjm,
+            self.obs.obs_scale.numpy(),
+            self.cfg.action_scale,
+            self.cfg.action_clip,
+            control_rate_hz=1.0 / self.dt,
+            joint_names=JOINT_NAMES,
+            base_joint="root",
+            foot_sites=ALL_FEET,
             history_length=11,
         ).env_info()
 
@@ -293,14 +387,30 @@ class ControllerEnv:
 
     def _state_arrays(self) -> dict[str, wp.array]:
         d, m = self.sim.d, self.sim.m
-        out = {"qpos": d.qpos, "qvel": d.qvel, "ctrl": d.ctrl, "qacc_warmstart": d.qacc_warmstart,
-               "last_action": self.last_action, "episode_step": self.episode_step,
-               "init_counter": self.init_counter, "command": self.commands.command,
-               "command_timer": self.commands.timer, "command_rng": self.commands.rng_counter,
-               "dr_params": self.randomizer.params, "dr_rng": self.randomizer.rng_counter,
-               "prev_qvel": self.reward.prev_qvel, "episode_sum": self.reward.episode_sum}
-        for name in ("geom_friction", "body_mass", "body_ipos", "body_inertia", "actuator_gainprm",
-                     "actuator_biasprm"):
+        out = {
+            "qpos": d.qpos,
+            "qvel": d.qvel,
+            "ctrl": d.ctrl,
+            "qacc_warmstart": d.qacc_warmstart,
+            "last_action": self.last_action,
+            "episode_step": self.episode_step,
+            "init_counter": self.init_counter,
+            "command": self.commands.command,
+            "command_timer": self.commands.timer,
+            "command_rng": self.commands.rng_counter,
+            "dr_params": self.randomizer.params,
+            "dr_rng": self.randomizer.rng_counter,
+            "prev_qvel": self.reward.prev_qvel,
+            "episode_sum": self.reward.episode_sum,
+        }
+        for name in (
+            "geom_friction",
+            "body_mass",
+            "body_ipos",
+            "body_inertia",
+            "actuator_gainprm",
+            "actuator_biasprm",
+        ):
             out["model." + name] = getattr(m, name)
         return out
 

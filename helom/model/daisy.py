@@ -111,7 +111,12 @@ def _quat_wxyz(rot: np.ndarray) -> np.ndarray:
     w = math.sqrt(max(0.0, 1 + np.trace(rot))) / 2
     if w > 1e-6:
         return np.array(
-            [w, (rot[2, 1] - rot[1, 2]) / (4 * w), (rot[0, 2] - rot[2, 0]) / (4 * w), (rot[1, 0] - rot[0, 1]) / (4 * w)]
+            [
+                w,
+                (rot[2, 1] - rot[1, 2]) / (4 * w),
+                (rot[0, 2] - rot[2, 0]) / (4 * w),
+                (rot[1, 0] - rot[0, 1]) / (4 * w),
+            ]
         )
     # 180-degree rotations about x (the only kind used here besides identity/z)
     axis = np.sqrt(np.clip((np.diag(rot) + 1) / 2, 0, 1))
@@ -141,7 +146,9 @@ def _leg_xml(leg: int, yaw: float, radius: float) -> tuple[str, list[Part]]:
     # Hip body: frame of J1's output (z up, x radial).
     r_br = _rx(side * math.pi / 2)  # bracket output roll: -90 deg left, +90 deg right
     br_out = np.array([0.0, side * BRACKET_OUT[1], BRACKET_OUT[2]])
-    hip = lump([_box_part(MASS["bracket"], 0.5 * br_out, (0.03, 0.03, 0.03)), _x8_part("X8-16", r_br, br_out)])
+    hip = lump(
+        [_box_part(MASS["bracket"], 0.5 * br_out, (0.03, 0.03, 0.03)), _x8_part("X8-16", r_br, br_out)]
+    )
     # Femur body: frame of J2's output.
     femur_pos = br_out + r_br @ np.array([0, 0, X8_OUTPUT_Z])
     r_link = _rx(math.pi)  # X5 link with twist pi
@@ -195,9 +202,12 @@ def build_daisy_xml(
     joint_names = [f"L{leg}_{j}" for leg, _, _ in LEG_MOUNTS for j, _ in JOINTS]
     joint_types = [act for _ in LEG_MOUNTS for _, act in JOINTS]
     actuators = "\n    ".join(
-        f'<position name="{j}" joint="{j}" class="{a}"/>' for j, a in zip(joint_names, joint_types, strict=True)
+        f'<position name="{j}" joint="{j}" class="{a}"/>'
+        for j, a in zip(joint_names, joint_types, strict=True)
     )
-    sensors = "\n    ".join(f'<touch name="L{leg}_foot_touch" site="L{leg}_foot"/>' for leg, _, _ in LEG_MOUNTS)
+    sensors = "\n    ".join(
+        f'<touch name="L{leg}_foot_touch" site="L{leg}_foot"/>' for leg, _, _ in LEG_MOUNTS
+    )
     speed = _fmt([SPEED_LIMIT[a] for a in joint_types])
     torque = _fmt([TORQUE_LIMIT[a] for a in joint_types])
     key = ""
@@ -226,12 +236,12 @@ def build_daisy_xml(
     <joint type="hinge" axis="0 0 1" armature="0.01" damping="0.1" frictionloss="0"/>
     <position kp="{KP:g}" kv="{KD:g}" forcelimited="true" ctrllimited="true" inheritrange="1"/>
     <default class="X8-9">
-      <joint actuatorfrcrange="-{TORQUE_LIMIT['X8-9']:g} {TORQUE_LIMIT['X8-9']:g}"/>
-      <position forcerange="-{TORQUE_LIMIT['X8-9']:g} {TORQUE_LIMIT['X8-9']:g}"/>
+      <joint actuatorfrcrange="-{TORQUE_LIMIT["X8-9"]:g} {TORQUE_LIMIT["X8-9"]:g}"/>
+      <position forcerange="-{TORQUE_LIMIT["X8-9"]:g} {TORQUE_LIMIT["X8-9"]:g}"/>
     </default>
     <default class="X8-16">
-      <joint actuatorfrcrange="-{TORQUE_LIMIT['X8-16']:g} {TORQUE_LIMIT['X8-16']:g}"/>
-      <position forcerange="-{TORQUE_LIMIT['X8-16']:g} {TORQUE_LIMIT['X8-16']:g}"/>
+      <joint actuatorfrcrange="-{TORQUE_LIMIT["X8-16"]:g} {TORQUE_LIMIT["X8-16"]:g}"/>
+      <position forcerange="-{TORQUE_LIMIT["X8-16"]:g} {TORQUE_LIMIT["X8-16"]:g}"/>
     </default>
     <default class="link">
       <geom type="capsule" size="0.02" mass="0" rgba="0.2 0.2 0.2 1"/>
@@ -250,7 +260,7 @@ def build_daisy_xml(
       {_inertial(chassis)}
       <geom name="chassis" type="box" size="0.20 0.13 0.035" pos="0 0 0.075" mass="0" rgba="0.85 0.85 0.85 1"/>
       <site name="imu" pos="0 0 0.075"/>
-      {''.join(legs)}
+      {"".join(legs)}
     </body>
   </worldbody>
   <actuator>

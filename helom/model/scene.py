@@ -67,7 +67,9 @@ def build_scene(cfg: SceneConfig | None = None) -> mujoco.MjModel:
     floor.contype, floor.conaffinity = GROUND_CONTYPE, GROUND_CONAFFINITY
     floor.friction = [cfg.ground_friction, 0.005, 0.0001]
     floor.rgba = [0.55, 0.6, 0.65, 1]
-    wb.add_light(name="sun", pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=0)
+    wb.add_light(
+        name="sun", pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, castshadow=0
+    )
     wb.add_camera(name="overview", pos=[-1.6, -2.0, 1.6], xyaxes=[0.78, -0.62, 0, 0.3, 0.38, 0.87])
     if cfg.with_object:
         sx, sy, sz = cfg.object_size
