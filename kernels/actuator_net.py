@@ -79,7 +79,7 @@ def actuator_net_torque_kernel(
     worldid, actid = wp.tid()
     H = history_in.shape[2] // 2
     nid = net_id[actid]
-    tau = float(0.0)
+    tau = 0.0
     if nid < 0:
         kpw = kp[worldid % kp.shape[0], actid]
         kdw = kd[worldid % kd.shape[0], actid]

@@ -95,19 +95,26 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         "",
         f"Fitted by gradient descent through the differentiable simulator on {v['segments_fit']} segments, "
         f"scored on {v['segments_val']} validation segments (nominal validation RMSE "
-        f"{v['nominal_rmse']:.4g} rad, final {v['final_rmse']:.4g} rad). Score = validation MSE x "
+        f"{v['nominal_rmse']:.4g} rad, final {v['final_rmse']:.4g} rad; validation RMSE = root of the "
+        f"geometric mean over segments of segment MSE + noise^2). Score = that MSE x "
         f"(1 + {report['options']['penalty']} x parameters); an effect is added if it improves "
         f"validation MSE by >= {100 * report['options']['rel_min']:.0f} % with p <= "
         f"{report['options']['alpha']}.",
         "",
-        "| round | effects | params | val RMSE | improvement | p | held-out RMSE |",
-        "|---|---|---|---|---|---|---|",
+        "Each step must also keep whole-recording replays of the training data (column 'train replay') "
+        f"within {100 * report['options']['long_tolerance']:.0f} % of the current model's. Held-out RMSE: "
+        "MuJoCo replay of the held-out data with that single effect (round 1 only).",
+        "",
+        "| round | step | effects | fitted params (all effects) | val RMSE | improvement | p | "
+        "train replay | held-out RMSE |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in report["candidates"]:
-        ps = "; ".join(f"{e['name']}: {_params(e['params'])}" for e in c["params"] if e["name"] == c["added"])
+        ps = "; ".join(f"{e['name']}: {_params(e['params'])}" for e in c["params"])
         L.append(
-            f"| {c['round']} | {' + '.join(c['effects'])} | {ps} | {c['val_rmse']:.4g} | "
-            f"{100 * c['val_improvement']:.1f} % | {c['p_value']:.2g} | {_fmt(c.get('heldout_rmse'))} |"
+            f"| {c['round']} | {c.get('step', 'add')} {c['added']} | {' + '.join(c['effects']) or '-'} | "
+            f"{ps} | {c['val_rmse']:.4g} | {100 * c['val_improvement']:.1f} % | {c['p_value']:.2g} | "
+            f"{_fmt(c.get('train_long_rmse'))} | {_fmt(c.get('heldout_rmse'))} |"
         )
     L += ["", "## Show: held-out data by regime", "", "| regime | share | nominal (rad) | updated (rad) |"]
     L.append("|---|---|---|---|")

@@ -41,6 +41,7 @@ class Options:
     iters: int = 150
     lr: float = 0.2
     max_effects: int = 3
+    long_tolerance: float = 0.1  # a step may worsen whole-recording replays of the training data this much
     stop_ratio: float = 1.6  # stop adding effects once validation RMSE is this close to the noise floor
     rel_min: float = 0.10
     alpha: float = 0.01
@@ -191,7 +192,8 @@ def run_workflow(
         )
     # whole training recordings from their first sample: the long-horizon check of every step
     p_long = Problem(data, [Segment(i, 0, len(r.rec.t)) for i, r in enumerate(data.recs)], 0.0)
-    long_mse = lambda cfg: float(p_long.mse(p_long.evaluate([cfg])[0])[0])  # noqa: E731
+    p_long.eps2 = max(sigma, 1e-6) ** 2
+    long_mse = lambda cfg: float(np.exp(p_long.objective(p_long.evaluate([cfg])[0])[0]))  # noqa: E731
     pf, pv = Problem(data, fit_s, opts.burn_in), Problem(data, val_s, opts.burn_in)
     pf.eps2 = pv.eps2 = eps2 = max(sigma, 1e-6) ** 2
     gm = lambda sse: np.exp(pv.objective(sse))  # noqa: E731  geometric-mean segment MSE (+ eps2)
@@ -266,7 +268,7 @@ def run_workflow(
         kb = None
         for k in sorted(sig, key=lambda k: entries[k]["val_score"]):
             entries[k]["train_long_rmse"] = float(np.sqrt(long_mse(results[k].config)))
-            if entries[k]["train_long_rmse"] ** 2 < cur_long:
+            if entries[k]["train_long_rmse"] ** 2 < cur_long * (1 + opts.long_tolerance):
                 kb = k
                 break
         if kb is None:
@@ -299,7 +301,7 @@ def run_workflow(
             if ent_s[ks]["val_score"] >= cur_score:
                 break
             ent_s[ks]["train_long_rmse"] = float(np.sqrt(long_mse(res_s[ks].config)))
-            if ent_s[ks]["train_long_rmse"] ** 2 > cur_long:
+            if ent_s[ks]["train_long_rmse"] ** 2 > cur_long * (1 + opts.long_tolerance):
                 break
             log(f"round {rnd}: {ent_s[ks]['added']} (val rmse {ent_s[ks]['val_rmse']:.4g})")
             rounds.append({"round": rnd, "swap": ent_s[ks]["added"]})

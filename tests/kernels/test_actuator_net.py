@@ -49,7 +49,9 @@ def test_kernel_matches_torch():
     )
     out = torque.numpy()
     with torch.no_grad():
-        ref = net(torch.from_numpy(hist.astype(np.float64)).reshape(NWORLD * NACT, 1, 2 * H).expand(-1, 3, -1))
+        ref = net(
+            torch.from_numpy(hist.astype(np.float64)).reshape(NWORLD * NACT, 1, 2 * H).expand(-1, 3, -1)
+        )
     ref = ref.numpy().reshape(NWORLD, NACT, 3)
     for a, nid in enumerate(net_id):
         if nid >= 0:

@@ -1,15 +1,14 @@
 """The actuator network learns a servo the ideal PD model does not describe (friction + saturation)."""
 
+import mujoco
 import numpy as np
 import torch
+from s2r_generator import make_case
 
 from helom.sim2real import actuator_net as an
 from helom.sim2real.nominal import extract
 from helom.sim2real.recording import load_recording
 from helom.sim2real.replay import replay
-
-import mujoco
-from s2r_generator import make_case
 
 
 def test_net_beats_ideal_pd(tmp_path):

@@ -43,7 +43,9 @@ def test_matches_mujoco(base, name):
     eff = {"pendulum": EFFECTS[name]}
     T = len(t)
     m = updated_model(d / "bench.xml", ["pendulum"], eff)
-    r0 = load_recording(save_recording(d / "r0.npz", t, qc, np.zeros((T, 1)), ["pendulum"], d / "bench.xml", 0.01))
+    r0 = load_recording(
+        save_recording(d / "r0.npz", t, qc, np.zeros((T, 1)), ["pendulum"], d / "bench.xml", 0.01)
+    )
     q1 = replay(m, r0) + 0.01 * np.sin(7 * t)[:, None]  # a moving start: rotor and velocity initialisation
     r1 = load_recording(save_recording(d / f"r_{name}.npz", t, qc, q1, ["pendulum"], d / "bench.xml", 0.01))
     q_mj = replay(m, r1)[:, 0]
@@ -56,14 +58,21 @@ def test_matches_mujoco(base, name):
 
 @pytest.mark.parametrize(
     "name,param",
-    [("delay", "delay"), ("coulomb_friction", "friction"), ("series_elasticity", "stiffness"), ("backlash", "width")],
+    [
+        ("delay", "delay"),
+        ("coulomb_friction", "friction"),
+        ("series_elasticity", "stiffness"),
+        ("backlash", "width"),
+    ],
 )
 def test_gradient(base, name, param):
     d, t, qc = base
     T = len(t)
     eff = copy.deepcopy(EFFECTS[name])
     m = updated_model(d / "bench.xml", ["pendulum"], {"pendulum": eff})
-    r0 = load_recording(save_recording(d / "g0.npz", t, qc, np.zeros((T, 1)), ["pendulum"], d / "bench.xml", 0.01))
+    r0 = load_recording(
+        save_recording(d / "g0.npz", t, qc, np.zeros((T, 1)), ["pendulum"], d / "bench.xml", 0.01)
+    )
     q = replay(m, r0)
     rec = load_recording(save_recording(d / f"g_{name}.npz", t, qc, q, ["pendulum"], d / "bench.xml", 0.01))
     data = Dataset([rec])

@@ -30,8 +30,14 @@ def _write(tmp: Path, name: str = "rec.npz", **over) -> Path:
 
 def test_valid_roundtrip(tmp_path):
     p = save_recording(
-        tmp_path / "ok.npz", np.arange(T) * 0.01, np.zeros((T, 1)), np.zeros((T, 1)), ["pendulum"],
-        _write(tmp_path).parent / "bench.xml", 0.01, qd=np.zeros((T, 1)),
+        tmp_path / "ok.npz",
+        np.arange(T) * 0.01,
+        np.zeros((T, 1)),
+        np.zeros((T, 1)),
+        ["pendulum"],
+        _write(tmp_path).parent / "bench.xml",
+        0.01,
+        qd=np.zeros((T, 1)),
     )
     rec = load_recording(p)
     assert rec.q.shape == (T, 1) and rec.qd is not None and rec.control_dt == 0.01

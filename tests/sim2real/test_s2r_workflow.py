@@ -1,4 +1,4 @@
-"""The workflow on recordings generated from truth models with hidden effects (tests/sim2real/s2r_generator.py).
+"""The workflow on recordings from truth models with hidden effects (tests/sim2real/s2r_generator.py).
 
 The workflow sees only the recordings and the nominal model; the truth parameters stay here.
 """
@@ -8,11 +8,10 @@ import json
 import mujoco
 import numpy as np
 import pytest
+from s2r_generator import make_case, random_effect
 
 from helom.sim2real.effects import EFFECT_NAMES
 from helom.sim2real.workflow import Options, run_workflow
-
-from s2r_generator import make_case, random_effect
 
 CASES = {name: (name,) for name in EFFECT_NAMES}
 CASES["delay+coulomb_friction"] = ("delay", "coulomb_friction")
