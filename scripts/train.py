@@ -4,6 +4,8 @@
     python scripts/train.py --device cuda --num-envs 4096 --iterations 1500
     python scripts/train.py --device cuda --resume runs/controller/model_500.pt --iterations 500
     python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/controller/model.pt
+    NCCL_NVLS_ENABLE=0 torchrun --nproc_per_node=4 scripts/train.py --distributed --device cuda \
+        --num-envs 16384                                   # 4 GPUs, 4096 envs each
 
 Writes TensorBoard logs, checkpoints (with the resolved config as JSON beside each), a training-curve
 PNG and the exported policy (TorchScript + JSON sidecar) under --log-dir.
@@ -56,6 +58,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--no-phase-weights", action="store_true", help="planner ablation: w/o lambda_turn, lambda_push"
     )
     p.add_argument("--no-smoothness", action="store_true", help="planner ablation: w/o L2C2 smoothness loss")
+    p.add_argument(
+        "--distributed",
+        action="store_true",
+        help="one rank of a torchrun job (NCCL on cuda:<LOCAL_RANK>, gloo on cpu); --num-envs is the total "
+        "over all ranks, rank 0 alone writes --log-dir",
+    )
     return p.parse_args(argv)
 
 
@@ -71,6 +79,8 @@ def main(argv: list[str] | None = None) -> None:
     log_dir = a.log_dir or Path("runs") / a.stage
     if a.resume is not None and not a.resume.is_file():
         sys.exit(f"error: --resume {a.resume}: no such checkpoint file")
+    if a.distributed:
+        return main_distributed(a, device, num_envs, iterations, log_dir)
     if a.stage == "controller":
         runner, env = build_controller(device, num_envs, a, log_dir)
     else:
@@ -87,8 +97,59 @@ def main(argv: list[str] | None = None) -> None:
     print(f"training curves: {log_dir / 'training_curves.png'}")
 
 
-def learn(runner, iterations: int, max_minutes: float | None, chunk: int) -> None:
-    """Run `iterations` PPO iterations, in chunks so that a wall-time budget ends with a checkpoint."""
+def main_distributed(
+    a: argparse.Namespace, device: str, num_envs: int, iterations: int, log_dir: Path
+) -> None:
+    """`main` as one rank of a torchrun job (see helom/rl/distributed.py for what is synchronized)."""
+    import warp as wp
+
+    from helom.rl.distributed import attach, init_distributed, load_training_state, rank_seed, teardown
+
+    try:
+        ctx = init_distributed(device)
+    except RuntimeError as e:
+        sys.exit(f"error: {e}")
+    try:
+        if num_envs % ctx.world_size:
+            sys.exit(f"error: --num-envs {num_envs} is not divisible by the {ctx.world_size} ranks")
+        if device != "cpu":
+            device = f"cuda:{ctx.local_rank}"
+            wp.set_device(device)
+        local_envs = num_envs // ctx.world_size
+        # Rank-dependent seed: the ranks simulate different worlds and draw different action noise.
+        ra = argparse.Namespace(**{**vars(a), "seed": rank_seed(a.seed, ctx.rank)})
+        if a.stage == "controller":
+            runner, _ = build_controller(device, local_envs, ra, log_dir)
+        else:
+            from helom.envs.planner_train import build_planner
+
+            runner, _ = build_planner(device, local_envs, ra, log_dir)
+        if a.resume is not None:
+            if ctx.is_main:
+                runner.load(a.resume, resume=True)
+            else:
+                load_training_state(runner, a.resume)
+        attach(runner, ctx)  # after the resume: rank 0's networks and lr win
+        if ctx.is_main:
+            if a.resume is not None:
+                print(f"resumed from {a.resume} at iteration {runner.iteration}")
+            print(
+                f"training {a.stage}: {num_envs} envs on {ctx.world_size} ranks ({ctx.backend}, "
+                f"{local_envs} each), {iterations} iterations -> {log_dir}"
+            )
+        learn(runner, iterations, a.max_minutes, a.save_interval, ctx)
+        if ctx.is_main:
+            paths = runner.export(log_dir / "export")
+            print("exported:", ", ".join(str(p) for p in paths.values()))
+            print(f"training curves: {log_dir / 'training_curves.png'}")
+    finally:
+        teardown()
+
+
+def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=None) -> None:
+    """Run `iterations` PPO iterations, in chunks so that a wall-time budget ends with a checkpoint.
+
+    ctx: the DistributedContext of a multi-rank run; rank 0's clock decides the stop for all ranks."""
     if max_minutes is None:
         runner.learn(iterations)
         return
@@ -99,7 +160,10 @@ def learn(runner, iterations: int, max_minutes: float | None, chunk: int) -> Non
         done += n
         spent = (time.monotonic() - t0) / 60
         per_chunk = spent / (done / chunk)
-        if spent + per_chunk > max_minutes:
+        stop = spent + per_chunk > max_minutes
+        if ctx is not None:
+            stop = ctx.agree(stop)
+        if stop:
             print(f"stopping after {done} iterations: {spent:.1f} of {max_minutes} minutes used")
             break
 

@@ -47,14 +47,27 @@ class EmpiricalNormalizer(nn.Module):
             raise ValueError(
                 f"EmpiricalNormalizer.update: expected last dim {self.dim}, got shape {tuple(x.shape)}"
             )
-        if self.until is not None and self.count.item() >= self.until:
-            return
-        x = x.reshape(-1, self.dim).to(torch.float64)
+        self.update_moments(*self.batch_moments(x.reshape(-1, self.dim)))
+
+    @staticmethod
+    @torch.no_grad()
+    def batch_moments(x: torch.Tensor) -> tuple[int, torch.Tensor, torch.Tensor]:
+        """(count, mean, sum of squared deviations) of the rows of x (B, dim), in float64."""
+        x = x.to(torch.float64)
         n_b = x.shape[0]
         if n_b == 0:
-            return
+            zeros = torch.zeros(x.shape[-1], dtype=torch.float64, device=x.device)
+            return 0, zeros, zeros.clone()
         mean_b = x.mean(0)
-        m2_b = ((x - mean_b) ** 2).sum(0)
+        return n_b, mean_b, ((x - mean_b) ** 2).sum(0)
+
+    @torch.no_grad()
+    def update_moments(self, n_b: int | torch.Tensor, mean_b: torch.Tensor, m2_b: torch.Tensor) -> None:
+        """Accumulate a batch given by its moments (helom.rl.distributed merges ranks' batches this way)."""
+        if self.until is not None and self.count.item() >= self.until:
+            return
+        if n_b == 0:
+            return
         n_a = self.count
         n = n_a + n_b
         delta = mean_b - self._mean64

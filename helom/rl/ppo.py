@@ -85,6 +85,8 @@ class PPO:
         weights = [c.advantage_weight for c in actor_critic.critic_specs]
         self.advantage_weights = torch.tensor(weights, device=next(actor_critic.parameters()).device)
         self.storage: RolloutStorage | None = None
+        self.distributed = None
+        """helom.rl.distributed.DistributedContext when this is one rank of a torch.distributed job."""
 
     @property
     def device(self) -> torch.device:
@@ -200,6 +202,8 @@ class PPO:
 
             with torch.no_grad():
                 kl_mean = gaussian_kl(batch.old_mean, batch.old_std, mean, std).mean()
+                if self.distributed is not None:
+                    kl_mean = self.distributed.mean(kl_mean)  # same lr on every rank
             if cfg.schedule == "adaptive" and cfg.desired_kl > 0:
                 # One host sync per mini-batch, as in rsl_rl: the learning rate is a Python float.
                 kl = kl_mean.item()
@@ -248,6 +252,8 @@ class PPO:
 
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            if self.distributed is not None:
+                self.distributed.average_gradients(ac.parameters())
             nn.utils.clip_grad_norm_(ac.actor.parameters(), cfg.max_grad_norm)
             nn.utils.clip_grad_norm_(ac.critics.parameters(), cfg.max_grad_norm)
             self.optimizer.step()
@@ -268,6 +274,8 @@ class PPO:
                 )
                 self.estimator_optimizer.zero_grad(set_to_none=True)
                 est["estimator"].backward()
+                if self.distributed is not None:
+                    self.distributed.average_gradients(self.estimator.parameters())
                 nn.utils.clip_grad_norm_(self.estimator.parameters(), self.estimator_cfg.max_grad_norm)
                 self.estimator_optimizer.step()
                 for k, v in est.items():
@@ -276,7 +284,11 @@ class PPO:
 
         # Statistics change only here, after the update, so the rollout and the update above saw the same
         # normalization and the PPO ratio is exact.
-        ac.update_normalizers({k: v[: st.num_steps] for k, v in st.obs.items()})
+        rollout_obs = {k: v[: st.num_steps] for k, v in st.obs.items()}
+        if self.distributed is not None:
+            self.distributed.update_normalizers(ac, rollout_obs)
+        else:
+            ac.update_normalizers(rollout_obs)
         st.clear()
         names = list(sums)
         means = (torch.stack([sums[k] for k in names]) / n_updates).tolist()

@@ -159,6 +159,9 @@ class OnPolicyRunner:
         self.metrics: list[dict[str, float | None]] = []
         """One dict of scalars per iteration (what TensorBoard and the training-curve PNG get)."""
         self._writer = None
+        self.distributed = None
+        """helom.rl.distributed.DistributedContext when this is one rank of a torch.distributed job
+        (set by `distributed.attach`): step counts and throughput then cover all ranks."""
 
     # ------------------------------------------------------------------------------------------ training
     def learn(self, num_iterations: int | None = None) -> list[dict[str, float | None]]:
@@ -193,15 +196,18 @@ class OnPolicyRunner:
                     )
             self.iteration = it + 1
             steps = self.num_envs * self.cfg.num_steps_per_env
+            collection_time = t1 - t0
+            if self.distributed is not None:
+                steps, collection_time = self.distributed.iteration_totals(steps, collection_time)
             self.total_env_steps += steps
             rec: dict[str, float | None] = {"iteration": float(self.iteration)}
             rec.update({f"Loss/{k}": v for k, v in losses.items() if k != "learning_rate"})
             rec.update(roll)
             rec["Policy/learning_rate"] = losses["learning_rate"]
             rec["Policy/mean_noise_std"] = self.alg.actor_critic.actor.std.mean().item()
-            rec["Perf/collection_time"] = t1 - t0
+            rec["Perf/collection_time"] = collection_time
             rec["Perf/learn_time"] = t2 - t1
-            rec["Perf/steps_per_s"] = steps / max(t1 - t0, 1e-9)
+            rec["Perf/steps_per_s"] = steps / max(collection_time, 1e-9)
             rec["Perf/total_env_steps"] = float(self.total_env_steps)
             self.metrics.append(rec)
             self._write_scalars(rec)
@@ -399,7 +405,7 @@ class OnPolicyRunner:
     # --------------------------------------------------------------------------------------- checkpoints
     def resolved_config(self) -> dict[str, Any]:
         env = self.env
-        return {
+        out = {
             "runner": config_to_dict(self.cfg),
             "env": {
                 "type": f"{type(env).__module__}.{type(env).__qualname__}",
@@ -415,6 +421,14 @@ class OnPolicyRunner:
             "total_env_steps": self.total_env_steps,
             "torch_version": torch.__version__,
         }
+        if self.distributed is not None:  # env.num_envs above is this rank's share
+            ws = self.distributed.world_size
+            out["distributed"] = {
+                "world_size": ws,
+                "backend": self.distributed.backend,
+                "total_num_envs": self.num_envs * ws,
+            }
+        return out
 
     def save(self, path: str | Path, infos: dict[str, Any] | None = None) -> Path:
         """Checkpoint everything needed to continue bit-identically; the resolved config goes to path.json."""
