@@ -1,0 +1,71 @@
+"""Fig. 3-like: one complete push. Top: robot and object trajectories with intermediate states (a-h)
+and the front feet's object contacts; middle: object-goal distance and yaw error over time; bottom:
+rendered snapshots, front feet as white dots (no contact) or coloured dots with an arrow along the
+foot's motion (in contact). Simulation (the paper's figure is a real-world trial)."""
+
+from __future__ import annotations
+
+from helom.figures.checkpoints import planner_file, push_policies
+from helom.figures.common import Context, pyplot, save_figure, write_json
+from helom.figures.plots import draw_errors, draw_topview, outcome_text, state_indices
+from helom.figures.push import FIG3_SCENARIO, make_env, run_push
+
+NAME = "fig3_push"
+LETTERS = "abcdefgh"
+SNAPSHOTS = (0, 2, 4, 5, 7)
+"""Which of the 8 intermediate states get a rendered snapshot."""
+
+
+def make(ctx: Context) -> dict:
+    from helom.render import RenderBackendError
+
+    planner, label, controller = push_policies(ctx)
+    env = make_env(controller, 1, ctx.device, ctx.seed)
+    rec = run_push(
+        env, planner, [FIG3_SCENARIO], ctx.sizes.push_seconds, progress_bar=ctx.progress, desc=NAME
+    )[0]
+    mjm = env.inner.sim.mjm
+    states = state_indices(rec, len(LETTERS))
+    snaps = [states[i] for i in SNAPSHOTS]
+    from helom.figures.marks import render_states
+
+    render_note = None
+    try:
+        frames = render_states(mjm, rec, snaps, ctx.sizes.width, ctx.sizes.height)
+    except RenderBackendError as e:
+        frames, render_note = [], f"snapshots left out: {e}"
+
+    plt = pyplot()
+    ncol = max(len(frames), 1)
+    fig = plt.figure(figsize=(2.4 * max(ncol, 4), 10.5))
+    gs = fig.add_gridspec(3, ncol, height_ratios=[3.0, 1.3, 1.5 if frames else 0.01])
+    ax = fig.add_subplot(gs[0, :])
+    draw_topview(ax, rec, mjm, states, LETTERS)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(
+        f"Fig. 3-like (simulation): {FIG3_SCENARIO.title}, {FIG3_SCENARIO.describe()}\n"
+        f"{label}; {outcome_text(rec)}",
+        fontsize=9,
+    )
+    draw_errors(fig.add_subplot(gs[1, :]), rec, states, LETTERS)
+    for j, (k, img) in enumerate(zip(snaps, frames, strict=True)):
+        a = fig.add_subplot(gs[2, j])
+        a.imshow(img)
+        a.set_axis_off()
+        a.set_title(f"({LETTERS[SNAPSHOTS[j]]}) t = {rec.time[k]:.1f} s", fontsize=8)
+    fig.tight_layout()
+    png = save_figure(fig, ctx.out / f"{NAME}.png", dpi=80)
+    side = ctx.provenance(
+        {"controller": ctx.controller, "planner": planner_file(planner)},
+        figure=NAME,
+        files=[png.name],
+        planner_label=label,
+        scenario=FIG3_SCENARIO.__dict__,
+        seconds_budget=ctx.sizes.push_seconds,
+        states_s=[float(rec.time[k]) for k in states],
+        snapshots_s=[float(rec.time[k]) for k in snaps],
+        render_note=render_note,
+        result=rec.summary(),
+    )
+    write_json(ctx.out / f"{NAME}.json", side)
+    return {"files": [png.name, f"{NAME}.json"], "note": f"{label}; {outcome_text(rec)}"}

@@ -1,0 +1,103 @@
+"""Table I: success rate and average completion time of HeLoM and its four ablations.
+
+Each method with a checkpoint runs through `scripts/eval_push.py`'s `run_episodes` (same episodes for
+every method: same seed and world layout, no curriculum, the 25 s limit, success d < 0.05 m and
+yaw error < 5 deg). A method without a checkpoint gets "not trained" in its cells and the JSON says
+which file was missing; no number is ever filled in for it.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from helom.figures.checkpoints import RANDOM, find_planner, planner_path
+from helom.figures.common import Context, rel, scripts_module, write_json, write_text
+from helom.figures.tables import latex_table, markdown_table
+
+NAME = "table1"
+NOT_TRAINED = "not trained"
+
+
+def _fmt(x: float | None, nd: int) -> str:
+    return "-" if x is None else f"{x:.{nd}f}"
+
+
+def _checkpoint_for(ctx: Context, key: str):
+    """(path or None, reason when None)."""
+    if key == "helom" and ctx.planner is not None:
+        if ctx.planner == RANDOM:
+            return None, "--planner random is an untrained policy; Table I reports trained checkpoints only"
+        return ctx.planner, None
+    found = find_planner(ctx.checkpoints, key)
+    if found is None:
+        return None, f"no checkpoint at {rel(planner_path(ctx.checkpoints, key))}"
+    return found, None
+
+
+def make(ctx: Context) -> dict:
+    eval_push = scripts_module("eval_push")
+
+    episodes = ctx.sizes.table1_episodes
+    seconds = ctx.sizes.table1_seconds
+    rows: dict[str, dict] = {}
+    checkpoints: dict = {"controller": ctx.controller}
+    controller = None
+    a = argparse.Namespace(seed=ctx.seed, num_envs=None, episode_seconds=seconds)
+    for key, (method, paper_sr, paper_t) in eval_push.TABLE_I.items():
+        path, reason = _checkpoint_for(ctx, key)
+        row = {"method": method, "paper_success_rate": paper_sr, "paper_avg_time_s": paper_t}
+        if path is None:
+            rows[key] = {**row, "status": NOT_TRAINED, "reason": reason}
+            print(f"  {method:40s} {NOT_TRAINED} ({reason})", flush=True)
+            continue
+        from helom.envs.planner_train import load_frozen_policy
+
+        if controller is None:
+            controller = load_frozen_policy(ctx.controller, ctx.device)
+        checkpoints[f"planner_{key}"] = path
+        planner = load_frozen_policy(path, ctx.device)
+        res = eval_push.run_episodes(planner, controller, episodes, a, ctx.device, label=method)
+        rows[key] = {**row, "status": "measured", **res}
+
+    size_note = (
+        f"Quick run: {episodes} episodes per method (the paper: 1000)."
+        if ctx.quick or episodes != 1000
+        else "1000 episodes per method, as the paper."
+    )
+    notes = [
+        size_note,
+        f"Simulation (mujoco_warp, device {ctx.device}), evaluation seed {ctx.seed}, every method on the "
+        f"same episodes; success: object within 0.05 m and 5 deg of the target before {seconds:g} s; "
+        "average time over the successful episodes. Ours beside the paper's value (paper: Isaac Gym).",
+        f'"{NOT_TRAINED}": no checkpoint of that method exists in this checkout (reason in table1.json).',
+    ]
+    header = ["Method", "Success rate (%)", "paper", "Average time (s)", "paper"]
+    body = []
+    for r in rows.values():
+        if r["status"] == NOT_TRAINED:
+            sr = t = NOT_TRAINED
+        else:
+            sr, t = _fmt(r["success_rate"], 1), _fmt(r["avg_time_s"], 2)
+        body.append([r["method"], sr, f"{r['paper_success_rate']:.1f}", t, f"{r['paper_avg_time_s']:.2f}"])
+
+    out = ctx.out
+    md = write_text(
+        out / "table1.md", markdown_table("Table I: push success rate and time", header, body, notes)
+    )
+    caption = "Success rate and average completion time (ours beside the paper's)"
+    tex = write_text(out / "table1.tex", latex_table(caption, "tab:success_rate", header, body, notes))
+    side = ctx.provenance(
+        checkpoints,
+        figure=NAME,
+        files=[md.name, tex.name],
+        episodes_per_method=episodes,
+        episode_seconds=seconds,
+        rows=rows,
+    )
+    write_json(out / "table1.json", side)
+    measured = [k for k, r in rows.items() if r["status"] == "measured"]
+    return {
+        "files": [md.name, tex.name, "table1.json"],
+        "note": f"measured: {measured or 'none'}; not trained: "
+        f"{[k for k in rows if k not in measured] or 'none'}",
+    }
