@@ -1,0 +1,237 @@
+"""The measured-robot stand-in: Daisy with the X-series actuator effects its nominal model lacks.
+
+Until a real Daisy is at hand (issue 4, part 6), a "measured robot" is the nominal model with every
+selected actuator replaced by a series-elastic actuator (kernels/actuator_sea.py): motor-side servo
+PD with the model's kp / kd, reflected rotor inertia, motor Coulomb friction, a spring between motor
+and link, command latency, and a torque-speed envelope. Nothing changes in the MJCF: the stand-in is
+a substep hook on a `BatchedSim`, so any task built on it (ControllerEnv, PolicyDriver scripts) sees
+the stand-in through the same ctrl (targets) and actuator_force (now the spring torque).
+
+    sim = BatchedSim(SimConfig(nworld=4))
+    standin = attach_standin(sim, StandInConfig())
+
+    env = ControllerEnv(cfg)                       # a task: attach after construction
+    standin = attach_standin(env.sim, StandInConfig())
+
+The env's Table IV kp / kd randomization keeps working and is not fought: it writes position-mode
+gains at each reset, the SEA kernel reads them as that world's motor-side servo gains and switches
+the actuator back to torque mode before the next physics substep. Resets (`sim.reset` or the env's
+own reset kernel) are detected in the kernel (qvel and the warm start zeroed), so no wrapping needed.
+
+Parameters and their sources: docs/STANDIN.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import torch
+import warp as wp
+
+from helom.sim.batched import BatchedSim
+from kernels.actuator_sea import sea_substep_kernel
+
+# HEBI's simulator gear ratios (shared/reference/hebi_daisy/NOTES.md), per Daisy joint type.
+GEAR_RATIO = {"base": 762.22, "shoulder": 1462.22, "elbow": 762.22}  # X8-9, X8-16, X8-9
+PEAK_TORQUE = {"base": 20.0, "shoulder": 38.0, "elbow": 20.0}
+MAX_SPEED = {"base": 3.142, "shoulder": 1.571, "elbow": 3.142}
+
+
+def joint_type(name: str) -> str:
+    for k in GEAR_RATIO:
+        if k in name:
+            return k
+    raise KeyError(f"standin: actuator {name!r} is not a Daisy base/shoulder/elbow joint")
+
+
+PerJoint = float | dict[str, float]
+"""One value for all selected actuators, or a value per joint type ('base', 'shoulder', 'elbow')."""
+
+
+@dataclass
+class StandInConfig:
+    actuators: Sequence[str] | None = None
+    """Actuator names given the SEA model; None: all 18 Daisy joints."""
+    worlds: Sequence[int] | None = None
+    """Worlds that are the stand-in; None: all. The others stay nominal PD."""
+    spring_k: PerJoint = field(default_factory=lambda: {"base": 100.0, "shoulder": 150.0, "elbow": 100.0})
+    """Spring stiffness, Nm/rad: inside HEBI's 70-170 Nm/rad of the (linear) pre-2019 X-series units;
+    the shoulder (X8-16, twice the torque) stiffer."""
+    spring_damping: PerJoint = 0.3
+    """Damping across the spring, Nm s/rad (the elastomer's loss)."""
+    rotor_inertia: float = 8.0e-8
+    """Rotor inertia at the motor, kg m^2 (assumed, X8 class); reflected J_m = J_rotor N^2 with HEBI's
+    gear ratios N: 0.046 (X8-9) and 0.171 (X8-16) kg m^2 at the output."""
+    latency_s: PerJoint = 0.01
+    """Command latency, s, rounded to physics substeps (0.005 s): 10 ms = 2 substeps."""
+    coulomb: PerJoint = field(default_factory=lambda: {"base": 0.4, "shoulder": 0.8, "elbow": 0.4})
+    """Motor-side Coulomb friction at the output, Nm (2 % of the peak torque)."""
+    stall_factor: float = 2.0
+    """Torque-speed curve tau_stall (1 - |v| / qd_max) with tau_stall = stall_factor x peak, clipped at
+    the peak (20 / 38 Nm): full torque up to half the rated speed (3.142 / 1.571 rad/s), 0 at it."""
+    torque_speed: bool = True
+    """False: only the peak-torque clip."""
+    kp_scale: float = 1.0
+    """Motor-side servo kp relative to the actuator's (possibly randomized) kp."""
+    kd_scale: float = 1.0
+    """Motor-side servo kd relative to the actuator's kd."""
+
+    def to_dict(self) -> dict:
+        d = dict(self.__dict__)
+        for k in ("actuators", "worlds"):
+            d[k] = None if d[k] is None else list(d[k])
+        return d
+
+
+def _per_joint(value: PerJoint, names: list[str], what: str) -> np.ndarray:
+    if isinstance(value, dict):
+        missing = {joint_type(n) for n in names} - set(value)
+        if missing:
+            raise ValueError(f"StandInConfig.{what}: no value for joint type(s) {sorted(missing)}")
+        return np.array([value[joint_type(n)] for n in names], np.float32)
+    return np.full(len(names), float(value), np.float32)
+
+
+class StandIn:
+    """State and parameter buffers of the stand-in on one BatchedSim; `hook()` is its substep hook."""
+
+    def __init__(self, sim: BatchedSim, cfg: StandInConfig):
+        self.sim, self.cfg = sim, cfg
+        mjm, nw = sim.mjm, sim.nworld
+        names = list(cfg.actuators) if cfg.actuators is not None else _daisy_actuators(mjm)
+        act = np.array([sim.name2id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in names])
+        for a, n in zip(act, names, strict=True):
+            if mjm.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT or mjm.actuator_biasprm[a, 1] == 0:
+                raise ValueError(f"standin: actuator {n!r} is not a position servo on a joint")
+        jnt = mjm.actuator_trnid[act, 0]
+        self.names, self.act_id = names, act
+        self.qposadr, self.dofadr = mjm.jnt_qposadr[jnt], mjm.jnt_dofadr[jnt]
+        n = len(names)
+        h = float(mjm.opt.timestep)
+        types = [joint_type(x) for x in names]
+        gear = np.array([GEAR_RATIO[t] for t in types])
+        peak = np.array([PEAK_TORQUE[t] for t in types], np.float32)
+        vmax = np.array([MAX_SPEED[t] for t in types], np.float32) if cfg.torque_speed else np.zeros(n)
+        delay = np.rint(_per_joint(cfg.latency_s, names, "latency_s") / h).astype(np.int32)
+        enabled = np.zeros((nw, n), np.int32)
+        worlds = range(nw) if cfg.worlds is None else list(cfg.worlds)
+        for w in worlds:
+            if not 0 <= w < nw:
+                raise ValueError(f"StandInConfig.worlds: world {w} outside 0..{nw - 1}")
+            enabled[w] = 1
+        self.params = {
+            "spring_k": _per_joint(cfg.spring_k, names, "spring_k"),
+            "spring_b": _per_joint(cfg.spring_damping, names, "spring_damping"),
+            "rotor_inertia": (cfg.rotor_inertia * gear**2).astype(np.float32),
+            "coulomb": _per_joint(cfg.coulomb, names, "coulomb"),
+            "delay": delay,
+            "tau_peak": peak,
+            "tau_stall": (cfg.stall_factor * peak).astype(np.float32),
+            "qd_max": np.asarray(vmax, np.float32),
+            "kp_scale": np.full(n, cfg.kp_scale, np.float32),
+            "kd_scale": np.full(n, cfg.kd_scale, np.float32),
+        }
+        if np.any(self.params["rotor_inertia"] <= 0):
+            raise ValueError("StandInConfig.rotor_inertia: must be positive")
+        self.timestep = h
+        ring = int(delay.max()) + 1
+        with wp.ScopedDevice(sim.device):
+            self.w_act_id = wp.array(act, dtype=int)
+            self.w_qposadr = wp.array(self.qposadr, dtype=int)
+            self.w_dofadr = wp.array(self.dofadr, dtype=int)
+            self.w_enabled = wp.array(enabled, dtype=int)
+            self.w_params = {
+                k: wp.array(v[None], dtype=int if k == "delay" else float) for k, v in self.params.items()
+            }
+            z = lambda: wp.zeros((nw, n), dtype=float)  # noqa: E731
+            self.motor_pos, self.motor_vel, self.target = z(), z(), z()
+            self.tau_last, self.servo_kp, self.servo_kd = z(), z(), z()
+            self.ring = wp.zeros((nw, n, ring), dtype=float)
+            self.ring_head = wp.zeros((nw, n), dtype=int)
+        # ctrl now carries torques in the stand-in worlds: MuJoCo's ctrlrange (the joint range, from
+        # inheritrange) must not clip them. ctrlrange is one row for all worlds, so nominal worlds of a
+        # mixed batch lose the clip of their targets to the joint range (the joint limits still hold).
+        self.ctrlrange_nominal = mjm.actuator_ctrlrange[act].copy()
+        cr = wp.to_torch(sim.m.actuator_ctrlrange)
+        cr[:, torch.as_tensor(act, device=cr.device)] = torch.tensor([-1.0e10, 1.0e10], device=cr.device)
+        self.t = {
+            "motor_pos": wp.to_torch(self.motor_pos),
+            "motor_vel": wp.to_torch(self.motor_vel),
+            "tau": wp.to_torch(self.tau_last),
+            "target": wp.to_torch(self.target),
+        }
+
+    def hook(self) -> None:
+        sim, p = self.sim, self.w_params
+        d, m = sim.d, sim.m
+        wp.launch(
+            sea_substep_kernel,
+            dim=(sim.nworld, len(self.names)),
+            inputs=[
+                self.timestep,
+                self.w_act_id,
+                self.w_qposadr,
+                self.w_dofadr,
+                self.w_enabled,
+                p["spring_k"],
+                p["spring_b"],
+                p["rotor_inertia"],
+                p["coulomb"],
+                p["delay"],
+                p["tau_peak"],
+                p["tau_stall"],
+                p["qd_max"],
+                p["kp_scale"],
+                p["kd_scale"],
+                d.qpos,
+                d.qvel,
+                d.qacc_warmstart,
+                d.ctrl,
+                m.actuator_gainprm,
+                m.actuator_biasprm,
+            ],
+            outputs=[
+                self.motor_pos,
+                self.motor_vel,
+                self.target,
+                self.ring,
+                self.ring_head,
+                self.tau_last,
+                self.servo_kp,
+                self.servo_kd,
+                d.ctrl,
+                m.actuator_gainprm,
+                m.actuator_biasprm,
+            ],
+            device=sim.device,
+        )
+
+    def spring_deflection(self) -> torch.Tensor:
+        """theta_m - q per (world, actuator), rad."""
+        q = self.sim.t.qpos[:, torch.as_tensor(self.qposadr, device=self.sim.torch_device)]
+        return self.t["motor_pos"] - q
+
+
+def _daisy_actuators(mjm: mujoco.MjModel) -> list[str]:
+    out = []
+    for a in range(mjm.nu):
+        name = mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or ""
+        if any(k in name for k in GEAR_RATIO):
+            out.append(name)
+    if not out:
+        raise ValueError("standin: the model has no Daisy base/shoulder/elbow actuators")
+    return out
+
+
+def attach_standin(sim: BatchedSim, cfg: StandInConfig | None = None) -> StandIn:
+    """Make `sim` (its selected worlds) the measured-robot stand-in; returns the StandIn state.
+
+    Installs the SEA substep hook (first in the list, so later hooks see its torques) and invalidates
+    the captured graph. The actuators switch to torque mode at the first substep."""
+    standin = StandIn(sim, cfg or StandInConfig())
+    sim.substep_hooks.insert(0, standin.hook)
+    sim.invalidate_graph()
+    return standin

@@ -1,0 +1,163 @@
+"""Series-elastic actuator (SEA) model as a physics-substep kernel, per (world, actuator).
+
+The servo's PD acts on the motor side (angle theta_m, velocity omega_m, reflected rotor inertia J_m,
+both in output units) toward the commanded target, optionally delayed by a per-actuator number of
+substeps; a spring between motor and joint carries the torque to the link:
+
+    tau_s   = k_s (theta_m - q) + b_s (omega_m - qd)
+    tau_out = clamp(tau_s, +-lim(qd)),   lim(v) = clip(tau_stall (1 - |v| / qd_max), 0, tau_peak)
+    tau_m   = clamp(kp s_kp (target - theta_m) - kd s_kd omega_m, +-lim(omega_m))
+    J_m d(omega_m)/dt = tau_m - tau_out - mu sign(omega_m)
+
+integrated semi-implicitly at the physics timestep h (the servo damping implicit, Coulomb friction as
+a velocity-level projection that sticks when it can):
+
+    w*      = (omega_m + h (tau_m_spring_part) / J_m) / (1 + h kd' / J_m),  f = h mu / J_m / (1 + h kd' / J_m)
+    omega_m' = 0 if |w*| <= f else w* - f sign(w*);   theta_m' = theta_m + h omega_m'
+
+tau_out is written to ctrl and the actuator is switched to torque mode in its world (gainprm = [1, 0..],
+biasprm = 0), so MuJoCo applies ctrl as the actuator force (still clamped by its forcerange).
+
+Sharing ctrl with whoever writes the targets: the kernel remembers the torque it wrote (tau_last);
+a ctrl value that differs from it is a new target, latched into `target`. The servo kp / kd are read
+from the actuator's position-mode gains whenever they are found in position mode (biasprm[1] != 0:
+at attach time and after a domain randomizer rewrote them), so per-world gain randomization carries
+over to the motor-side servo. A world whose actuator joint has qvel == 0 and qacc_warmstart == 0
+exactly was just reset (the reset kernels zero both; a physics step essentially never does): the
+motor restarts at rest at the joint angle with the latency buffer filled with the current target.
+
+Per-actuator parameters are (nworld or 1, n) rows indexed worldid % shape[0]; tau_peak <= 0 means no
+torque limit, qd_max <= 0 no torque-speed curve, delay is in substeps (< ring length).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})  # evaluated in the simulator, never differentiated
+
+vec10 = wp.types.vector(length=10, dtype=float)
+"""Same layout as mujoco_warp's vec10 (actuator_gainprm / actuator_biasprm element type)."""
+
+
+@wp.func
+def sea_torque_limit(v: float, tau_peak: float, tau_stall: float, qd_max: float) -> float:
+    """Torque-speed envelope: tau_stall (1 - |v|/qd_max) clipped to [0, tau_peak]; <= 0 peak: none."""
+    if tau_peak <= 0.0:
+        return 1.0e30
+    if qd_max <= 0.0:
+        return tau_peak
+    return wp.clamp(tau_stall * (1.0 - wp.abs(v) / qd_max), 0.0, tau_peak)
+
+
+@wp.kernel
+def sea_substep_kernel(
+    # Model:
+    timestep: float,
+    act_id: wp.array[int],
+    act_qposadr: wp.array[int],
+    act_dofadr: wp.array[int],
+    enabled: wp.array2d[int],
+    spring_k: wp.array2d[float],
+    spring_b: wp.array2d[float],
+    rotor_inertia: wp.array2d[float],
+    coulomb: wp.array2d[float],
+    delay: wp.array2d[int],
+    tau_peak: wp.array2d[float],
+    tau_stall: wp.array2d[float],
+    qd_max: wp.array2d[float],
+    kp_scale: wp.array2d[float],
+    kd_scale: wp.array2d[float],
+    # Data in:
+    qpos_in: wp.array2d[float],
+    qvel_in: wp.array2d[float],
+    qacc_warmstart_in: wp.array2d[float],
+    ctrl_in: wp.array2d[float],
+    gainprm_in: wp.array2d[vec10],
+    biasprm_in: wp.array2d[vec10],
+    # Data out:
+    motor_pos_out: wp.array2d[float],
+    motor_vel_out: wp.array2d[float],
+    target_out: wp.array2d[float],
+    ring_out: wp.array3d[float],
+    ring_head_out: wp.array2d[int],
+    tau_last_out: wp.array2d[float],
+    servo_kp_out: wp.array2d[float],
+    servo_kd_out: wp.array2d[float],
+    ctrl_out: wp.array2d[float],
+    gainprm_out: wp.array2d[vec10],
+    biasprm_out: wp.array2d[vec10],
+):
+    worldid, i = wp.tid()
+    if enabled[worldid % enabled.shape[0], i] == 0:
+        return
+    a = act_id[i]
+    qadr = act_qposadr[i]
+    dof = act_dofadr[i]
+    q = qpos_in[worldid, qadr]
+    qd = qvel_in[worldid, dof]
+    c = ctrl_in[worldid, a]
+    L = ring_out.shape[2]
+
+    gw = worldid % gainprm_in.shape[0]
+    bw = worldid % biasprm_in.shape[0]
+    gain = gainprm_in[gw, a]
+    bias = biasprm_in[bw, a]
+    if bias[1] != 0.0:  # position mode (nominal, or rewritten by a randomizer): latch its kp / kd
+        servo_kp_out[worldid, i] = gain[0]
+        servo_kd_out[worldid, i] = -bias[2]
+        tgain = vec10(0.0)
+        tgain[0] = 1.0
+        gainprm_out[worldid, a] = tgain
+        biasprm_out[worldid, a] = vec10(0.0)
+
+    if qd == 0.0 and qacc_warmstart_in[worldid, dof] == 0.0:  # just reset
+        motor_pos_out[worldid, i] = q
+        motor_vel_out[worldid, i] = 0.0
+        target_out[worldid, i] = c
+        for k in range(L):
+            ring_out[worldid, i, k] = c
+        ring_head_out[worldid, i] = 0
+    elif c != tau_last_out[worldid, i]:  # someone wrote a new target into ctrl
+        target_out[worldid, i] = c
+
+    head = (ring_head_out[worldid, i] + 1) % L
+    ring_head_out[worldid, i] = head
+    ring_out[worldid, i, head] = target_out[worldid, i]
+    dl = wp.min(delay[worldid % delay.shape[0], i], L - 1)
+    tgt = ring_out[worldid, i, (head - dl + L) % L]
+
+    th = motor_pos_out[worldid, i]
+    om = motor_vel_out[worldid, i]
+    k_s = spring_k[worldid % spring_k.shape[0], i]
+    b_s = spring_b[worldid % spring_b.shape[0], i]
+    J = rotor_inertia[worldid % rotor_inertia.shape[0], i]
+    mu = coulomb[worldid % coulomb.shape[0], i]
+    peak = tau_peak[worldid % tau_peak.shape[0], i]
+    stall = tau_stall[worldid % tau_stall.shape[0], i]
+    vmax = qd_max[worldid % qd_max.shape[0], i]
+    kp = servo_kp_out[worldid, i] * kp_scale[worldid % kp_scale.shape[0], i]
+    kd = servo_kd_out[worldid, i] * kd_scale[worldid % kd_scale.shape[0], i]
+
+    tau_s = k_s * (th - q) + b_s * (om - qd)
+    lim_out = sea_torque_limit(qd, peak, stall, vmax)
+    tau_out = wp.clamp(tau_s, -lim_out, lim_out)
+
+    # the servo torque, limited by the motor's envelope at its current speed; damping made implicit
+    lim_m = sea_torque_limit(om, peak, stall, vmax)
+    tau_m = wp.clamp(kp * (tgt - th) - kd * om, -lim_m, lim_m)
+    h = timestep
+    den = 1.0 + h * kd / J
+    w_star = (om + h * (kp * (tgt - th) - tau_out) / J) / den
+    if wp.abs(kp * (tgt - th) - kd * om) > lim_m:
+        den = 1.0  # saturated: the damping is inside the clamp, not an extra implicit term
+        w_star = om + h * (tau_m - tau_out) / J
+    f = h * mu / J / den
+    om_new = 0.0
+    if wp.abs(w_star) > f:
+        om_new = w_star - wp.sign(w_star) * f
+    motor_vel_out[worldid, i] = om_new
+    motor_pos_out[worldid, i] = th + h * om_new
+
+    ctrl_out[worldid, a] = tau_out
+    tau_last_out[worldid, i] = tau_out
