@@ -11,11 +11,9 @@ periods), so segments are 0.5 s.
 
 from __future__ import annotations
 
-import functools
 import shutil
 import tempfile
 from pathlib import Path
-from unittest import mock
 
 from helom import REPO_ROOT
 from helom.figures.common import Context, Skip, file_record, write_json
@@ -32,7 +30,6 @@ def make(ctx: Context) -> dict:
     if not src.is_file():
         raise Skip(f"no BAM recording at {src} (pass --bam-log PATH)")
     try:
-        from helom.sim2real import convert
         from helom.sim2real.convert import convert_bam
         from helom.sim2real.workflow import Options, run_workflow
     except ImportError as e:
@@ -40,12 +37,8 @@ def make(ctx: Context) -> dict:
     lines: list[str] = []
     with tempfile.TemporaryDirectory(prefix="helom_fig_s2r_") as tmp:
         tmp = Path(tmp)
-        # convert_bam does not pass bench_dir on to bam_bench (it writes assets/benches/, tracked files):
-        # route it to the temporary folder so a figure run never edits the repository's assets
-        with mock.patch.object(
-            convert, "bam_bench", functools.partial(convert.bam_bench, bench_dir=tmp / "benches")
-        ):
-            rec = convert_bam(src, tmp / "recordings", bench_dir=tmp / "benches")
+        # benches go to the temporary folder so a figure run never edits the repository's assets
+        rec = convert_bam(src, tmp / "recordings", bench_dir=tmp / "benches")
         opts = Options(segment=SEGMENT_S, iters=ctx.sizes.sim2real_iters, plots=True)
         report = run_workflow(
             [rec], tmp / "workflow", None, opts, log=lambda s: (lines.append(s), print("  " + s))

@@ -40,7 +40,7 @@ def convert_bam(src: Path, out_dir: Path, bench_dir: Path = BENCH_DIR) -> Path:
     keep = np.concatenate([[True], np.diff(t) > 0])  # drop repeated timestamps, if any
     t = t - t[0]
     model = bam_bench(
-        doc["motor"], float(doc["mass"]), float(doc["length"]), float(doc["kp"]), float(doc["vin"])
+        doc["motor"], float(doc["mass"]), float(doc["length"]), float(doc["kp"]), float(doc["vin"]), bench_dir
     )
     name = f"{doc['motor']}_{doc['trajectory']}_kp{doc['kp']:g}_{src.stem}.npz"
     dt = float(np.median(np.diff(t[keep])))

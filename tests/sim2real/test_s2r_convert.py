@@ -28,6 +28,8 @@ def test_bam(tmp_path):
     assert np.all(np.diff(rec.t) > 0) and 0.003 < rec.control_dt < 0.01
     assert 0.1 < rec.servo_on.mean() < 0.5  # lift_and_drop switches the servo off for the drop
     m = mujoco.MjModel.from_xml_path(str(rec.model_path))
+    # the bench MJCF goes where it was asked to (not into the repository's assets/benches)
+    assert Path(rec.model_path).resolve().parent == (tmp_path / "benches").resolve()
     assert m.body_mass.sum() == pytest.approx(rec.meta["mass"])
     kp = SERVOS["xl330"].kp(rec.meta["kp_firmware"], rec.meta["vin"])
     assert m.actuator_gainprm[0, 0] == pytest.approx(kp, rel=1e-6)
