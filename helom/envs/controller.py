@@ -18,7 +18,7 @@ import warp as wp
 from helom.envs import kernels as K
 from helom.model.daisy import JOINT_NAMES
 from helom.model.scene import SceneConfig
-from helom.sim.batched import BatchedSim, SimConfig
+from helom.sim.batched import RANDOMIZED_FIELDS, BatchedSim, SimConfig
 from helom.sim.reset import reset_state_kernel
 from kernels.commands import CommandConfig, CommandSampler, command_default
 from kernels.domain_rand import DomainRandConfig, DomainRandomizer
@@ -403,14 +403,7 @@ class ControllerEnv:
             "prev_qvel": self.reward.prev_qvel,
             "episode_sum": self.reward.episode_sum,
         }
-        for name in (
-            "geom_friction",
-            "body_mass",
-            "body_ipos",
-            "body_inertia",
-            "actuator_gainprm",
-            "actuator_biasprm",
-        ):
+        for name in RANDOMIZED_FIELDS:
             out["model." + name] = getattr(m, name)
         return out
 

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from helom.figures.push import CYLINDER_SHAPE, PushRecord
+from helom.render.gl import GLRenderer
 
 FOOT_SITES = ("L1_foot", "L2_foot")
 FOOT_RGBA = ((0.90, 0.15, 0.15, 1.0), (0.55, 0.20, 0.85, 1.0))
@@ -49,68 +50,35 @@ def _yaw_mat(yaw: float) -> np.ndarray:
     return np.array([c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0])
 
 
-class MarkRenderer:
+class MarkRenderer(GLRenderer):
     """Offscreen renderer of one model with per-frame markers; `close()` it (or use `with`)."""
 
     def __init__(self, mjm: mujoco.MjModel, width: int = 320, height: int = 240):
-        from helom.render.gl import make_gl_context
-
-        self.mjm, self.width, self.height = mjm, int(width), int(height)
-        self._ctx, self.backend = make_gl_context(self.width, self.height)
-        vis = mjm.vis.global_
-        saved = (vis.offwidth, vis.offheight)
-        vis.offwidth, vis.offheight = max(saved[0], self.width), max(saved[1], self.height)
-        try:
-            self._con = mujoco.MjrContext(mjm, mujoco.mjtFontScale.mjFONTSCALE_150)
-        finally:
-            vis.offwidth, vis.offheight = saved
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
-        self._scene = mujoco.MjvScene(mjm, maxgeom=10000)
-        self._opt = mujoco.MjvOption()
-        self._pert = mujoco.MjvPerturb()
-        self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
+        super().__init__(mjm, width, height)
         self.data = mujoco.MjData(mjm)
 
     def render(self, qpos: np.ndarray, camera: mujoco.MjvCamera, marks: list[Mark]) -> np.ndarray:
         d = self.data
         d.qpos[:] = qpos
         mujoco.mj_forward(self.mjm, d)
-        self._ctx.make_current()
-        scn = self._scene
-        mujoco.mjv_updateScene(self.mjm, d, self._opt, self._pert, camera, mujoco.mjtCatBit.mjCAT_ALL, scn)
-        for m in marks:
-            if scn.ngeom >= scn.maxgeom:
-                break
-            g = scn.geoms[scn.ngeom]
-            if m.kind == "arrow":
-                mujoco.mjv_initGeom(
-                    g, _GEOM["arrow"], np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array(m.rgba)
-                )
-                mujoco.mjv_connector(g, _GEOM["arrow"], m.size[0], np.array(m.pos), np.array(m.to))
-            else:
-                mujoco.mjv_initGeom(
-                    g, _GEOM[m.kind], np.array(m.size), np.array(m.pos), _yaw_mat(m.yaw), np.array(m.rgba)
-                )
-            scn.ngeom += 1
-        mujoco.mjr_render(self._rect, scn, self._con)
-        rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        mujoco.mjr_readPixels(rgb, None, self._rect, self._con)
-        return np.flipud(rgb).copy()
+        return super().render(d, camera, decorate=lambda scn: _add_marks(scn, marks))
 
-    def close(self) -> None:
-        if self._con is not None:
-            self._ctx.make_current()
-            self._con.free()
-            self._con = None
-        if self._ctx is not None:
-            self._ctx.free()
-            self._ctx = None
 
-    def __enter__(self) -> MarkRenderer:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+def _add_marks(scn: mujoco.MjvScene, marks: list[Mark]) -> None:
+    for m in marks:
+        if scn.ngeom >= scn.maxgeom:
+            break
+        g = scn.geoms[scn.ngeom]
+        if m.kind == "arrow":
+            mujoco.mjv_initGeom(
+                g, _GEOM["arrow"], np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array(m.rgba)
+            )
+            mujoco.mjv_connector(g, _GEOM["arrow"], m.size[0], np.array(m.pos), np.array(m.to))
+        else:
+            mujoco.mjv_initGeom(
+                g, _GEOM[m.kind], np.array(m.size), np.array(m.pos), _yaw_mat(m.yaw), np.array(m.rgba)
+            )
+        scn.ngeom += 1
 
 
 def model_for(mjm: mujoco.MjModel, rec: PushRecord) -> mujoco.MjModel:

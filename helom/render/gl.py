@@ -12,6 +12,7 @@ OSMesa needs `apt-get install -y libosmesa6`. Both render 320x240 in ~25-45 ms a
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -119,12 +120,21 @@ class GLRenderer:
         self._pert = mujoco.MjvPerturb()
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
 
-    def render(self, mjd: mujoco.MjData, camera: mujoco.MjvCamera) -> np.ndarray:
-        """RGB image (H, W, 3) uint8 of `mjd` (its kinematics must be current)."""
+    def render(
+        self,
+        mjd: mujoco.MjData,
+        camera: mujoco.MjvCamera,
+        decorate: Callable[[mujoco.MjvScene], None] | None = None,
+    ) -> np.ndarray:
+        """RGB image (H, W, 3) uint8 of `mjd` (its kinematics must be current).
+
+        `decorate(scene)` may append extra visual geoms (markers) after the model's own."""
         self._ctx.make_current()
         mujoco.mjv_updateScene(
             self.mjm, mjd, self._opt, self._pert, camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
         )
+        if decorate is not None:
+            decorate(self._scene)
         mujoco.mjr_render(self._rect, self._scene, self._con)
         rgb = np.empty((self.height, self.width, 3), dtype=np.uint8)
         mujoco.mjr_readPixels(rgb, None, self._rect, self._con)
