@@ -1,0 +1,131 @@
+"""Record the measured-robot stand-in walking under the trained Controller (issue 4, part 6).
+
+    python scripts/record_standin.py --policy assets/checkpoints/controller/policy.pt --seconds 10 --out DIR
+
+A few worlds of ControllerEnv on the CPU with the stand-in attached (helom/sim/standin.py), random
+velocity commands redrawn every --hold seconds, front feet at their default (locomotion only, as
+the paper's actuator data). One recording per world in docs/LOG_FORMAT.md's format, validated by
+helom.sim2real.recording.load_recording: t, q_cmd (the joint targets), q, qd, tau (spring torque
+on the link at the last physics substep of each control step) for the walking-leg joints, sampled
+at the control rate; meta names the nominal model assets/daisy/daisy.xml. A world that terminates
+is cut at its first reset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from helom.envs.controller import ControllerEnv, ControllerEnvConfig  # noqa: E402
+from helom.envs.policy_driver import PolicyDriver  # noqa: E402
+from helom.sim.standin import StandInConfig, attach_standin  # noqa: E402
+from helom.sim2real.recording import load_recording, save_recording  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+NOMINAL_MODEL = ROOT / "assets/daisy/daisy.xml"
+WALKING_LEGS = ("L3", "L4", "L5", "L6")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--policy", type=Path, default=ROOT / "assets/checkpoints/controller/policy.pt")
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--worlds", type=int, default=3)
+    ap.add_argument("--hold", type=float, default=2.5, help="seconds between command redraws")
+    ap.add_argument("--all-joints", action="store_true", help="record all 18 joints, not the 12 walking ones")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--config", type=str, default="{}", help="StandInConfig overrides as JSON")
+    a = ap.parse_args(argv)
+
+    # domain randomization off: the stand-in is one fixed "robot"; its gains are the nominal ones
+    env = ControllerEnv(ControllerEnvConfig(num_envs=a.worlds, device="cpu", seed=a.seed, domain_rand=False))
+    scfg = StandInConfig(**json.loads(a.config))
+    standin = attach_standin(env.sim, scfg)
+    low, high = np.zeros(env.commands.ncmd, np.float32), np.zeros(env.commands.ncmd, np.float32)
+    c = env.commands.cfg
+    low[:3] = c.vx_range[0], c.vy_range[0], c.wz_range[0]
+    high[:3] = c.vx_range[1], c.vy_range[1], c.wz_range[1]
+    env.set_command_ranges(low, high)  # offsets from the default: feet stay at default
+    import dataclasses
+
+    env.commands.cfg = dataclasses.replace(c, resample_steps=max(1, int(round(a.hold / env.dt))))
+    driver = PolicyDriver(a.policy, a.worlds, env.obs_dims["policy"], env.device)
+    obs = env.reset()
+    driver.reset(obs["policy"])
+
+    from helom.model.daisy import JOINT_NAMES
+
+    names = [j for j in JOINT_NAMES if a.all_joints or j.split("_")[0] in WALKING_LEGS]
+    cols = [JOINT_NAMES.index(j) for j in names]  # env joint order = actuator order of JOINT_NAMES
+    qadr = torch.as_tensor(env.joint_qposadr[cols])
+    dadr = torch.as_tensor(env.joint_dofadr[cols])
+    sa = torch.as_tensor([standin.names.index(j) for j in names])
+    sim = env.sim
+    steps = int(round(a.seconds / env.dt))
+    rows = {k: [] for k in ("q_cmd", "q", "qd", "tau", "cmd")}
+    alive = torch.ones(a.worlds, dtype=torch.bool)
+    length = torch.full((a.worlds,), steps + 1)
+
+    def sample() -> None:
+        rows["q_cmd"].append(standin.t["target"][:, sa].clone())
+        rows["q"].append(sim.t.qpos[:, qadr].clone())
+        rows["qd"].append(sim.t.qvel[:, dadr].clone())
+        rows["tau"].append(standin.t["tau"][:, sa].clone())
+        rows["cmd"].append(env.commands.command_torch[:, :3].clone())
+
+    done = None
+    for k in range(steps):
+        actions = driver.act(obs["policy"], done)
+        obs, _, done, _ = env.step(actions)
+        sample()
+        new = done.cpu() & alive
+        length[new] = k  # keep the samples before the reset
+        alive &= ~done.cpu()
+    arr = {k: torch.stack(v).numpy() for k, v in rows.items()}
+    a.out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for w in range(a.worlds):
+        n = int(min(length[w], steps))
+        if n < 10:
+            print(f"world {w}: fell after {n} steps, not written")
+            continue
+        t = env.dt * (np.arange(n) + 1)
+        path = save_recording(
+            a.out / f"standin_w{w}.npz",
+            t,
+            arr["q_cmd"][:n, w],
+            arr["q"][:n, w],
+            names,
+            NOMINAL_MODEL,
+            env.dt,
+            extra_meta={
+                "source": "scripts/record_standin.py",
+                "policy": str(a.policy),
+                "standin": scfg.to_dict(),
+                "velocity_commands": arr["cmd"][:n, w].tolist()[:: max(1, int(round(a.hold / env.dt)))],
+            },
+            qd=arr["qd"][:n, w],
+            tau=arr["tau"][:n, w],
+        )
+        rec = load_recording(path)  # the colleague's validator
+        written.append(path)
+        err = rec.q - rec.q_cmd
+        print(
+            f"{path.name}: {n} samples, {rec.n_joints} joints, |q - q_cmd| rms {np.sqrt((err**2).mean()):.4f} rad, "
+            f"|tau| max {np.abs(rec.tau).max():.1f} Nm, base travelled "
+            f"{float(torch.linalg.norm(sim.t.qpos[w, :2])):.2f} m"
+        )
+    (a.out / "index.json").write_text(json.dumps([p.name for p in written], indent=1))
+    return 0 if written else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
