@@ -29,15 +29,16 @@ from helom.envs.controller import ControllerEnv, ControllerEnvConfig  # noqa: E4
 from helom.envs.policy_driver import PolicyDriver  # noqa: E402
 from helom.sim.device import DeviceError, resolve_device  # noqa: E402
 
-# (metric, range label, command column, absolute range or offset range, paper HeLoM mean|e|)
+# (metric, range label, command columns, absolute range or offset range, paper HeLoM mean|e|).
+# The linear-velocity rows draw v_x and v_y independently in the range and pool both components' errors.
 ROWS = (
-    ("Linear velocity", "[-0.2, 0.2] m/s", 0, (-0.2, 0.2), "offset", 0.035),
-    ("Linear velocity", "[-0.4, 0.4] m/s", 0, (-0.4, 0.4), "offset", 0.044),
-    ("Angular velocity", "[-0.50, 0.50] rad/s", 2, (-0.5, 0.5), "offset", 0.105),
-    ("Angular velocity", "[-0.75, 0.75] rad/s", 2, (-0.75, 0.75), "offset", 0.128),
-    ("Foot tracking", "x [0.475, 0.725] m", 3, (0.475, 0.725), "absolute", 0.022),
-    ("Foot tracking", "y [-0.300, 0.300] m", 4, (-0.3, 0.3), "offset", 0.010),
-    ("Foot tracking", "z [-0.075, 0.075] m", 5, (-0.075, 0.075), "offset", 0.008),
+    ("Linear velocity", "[-0.2, 0.2] m/s", (0, 1), (-0.2, 0.2), "offset", 0.035),
+    ("Linear velocity", "[-0.4, 0.4] m/s", (0, 1), (-0.4, 0.4), "offset", 0.044),
+    ("Angular velocity", "[-0.50, 0.50] rad/s", (2,), (-0.5, 0.5), "offset", 0.105),
+    ("Angular velocity", "[-0.75, 0.75] rad/s", (2,), (-0.75, 0.75), "offset", 0.128),
+    ("Foot tracking", "x [0.475, 0.725] m", (3,), (0.475, 0.725), "absolute", 0.022),
+    ("Foot tracking", "y [-0.300, 0.300] m", (4,), (-0.3, 0.3), "offset", 0.010),
+    ("Foot tracking", "z [-0.075, 0.075] m", (5,), (-0.075, 0.075), "offset", 0.008),
 )
 
 
@@ -54,7 +55,7 @@ def measured(env: ControllerEnv, col: int) -> torch.Tensor:
 def evaluate_row(
     env: ControllerEnv,
     driver: PolicyDriver,
-    col: int,
+    cols: tuple[int, ...],
     rng: tuple[float, float],
     mode: str,
     seconds: float,
@@ -63,8 +64,9 @@ def evaluate_row(
 ) -> np.ndarray:
     low, high = np.zeros(9, np.float32), np.zeros(9, np.float32)
     default = env.commands.cmd_default.numpy()[0]
-    lo, hi = rng if mode == "offset" else (rng[0] - default[col], rng[1] - default[col])
-    low[col], high[col] = lo, hi
+    for col in cols:
+        lo, hi = rng if mode == "offset" else (rng[0] - default[col], rng[1] - default[col])
+        low[col], high[col] = lo, hi
     env.set_command_ranges(low, high)
     env.commands.cfg = dataclasses.replace(env.commands.cfg, resample_steps=int(hold / env.dt))
     obs = env.reset()
@@ -77,8 +79,9 @@ def evaluate_row(
         obs, _, done, _ = env.step(actions)
         if k % hold_steps >= settle_steps:
             ok = ~done
-            e = env.commands.command_torch[:, col] - measured(env, col)
-            errors.append(e[ok].cpu())
+            for col in cols:
+                e = env.commands.command_torch[:, col] - measured(env, col)
+                errors.append(e[ok].cpu())
     return torch.cat(errors).numpy()
 
 
@@ -100,7 +103,10 @@ def main() -> None:
     except DeviceError as e:
         sys.exit(f"error: {e}")
     n = a.num_envs or (16 if device == "cpu" else 1024)
-    env = ControllerEnv(ControllerEnvConfig(num_envs=n, device=device, seed=a.seed))
+    # no staggered first episodes: every env starts its 20 s evaluation episode at step 0
+    cfg = ControllerEnvConfig(num_envs=n, device=device, seed=a.seed, stagger_episodes=False)
+    cfg.termination = dataclasses.replace(cfg.termination, max_episode_steps=int(a.seconds / 0.02) + 1)
+    env = ControllerEnv(cfg)
     driver = PolicyDriver(a.policy, n, env.obs_dims["policy"], env.device)
     rows = []
     print(f"{'Metric':18} {'Range':22} {'sim mean|e| [min e, max e]':34} paper HeLoM")

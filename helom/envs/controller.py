@@ -91,6 +91,8 @@ class ControllerEnvConfig:
     """Constraint rows allocated per world."""
     overflow_check_every: int = 50
     """Check the simulator's buffers every N steps (one host sync)."""
+    stagger_episodes: bool = True
+    """At reset(), start each env at a random step of its first episode, so time-outs don't synchronize."""
     external_commands: bool = False
     """Commands come from outside (the Planner writes `commands.command`); no sampling or resampling."""
 
@@ -229,9 +231,12 @@ class ControllerEnv:
             self._observe()
         # Spread the first episodes over the time limit: otherwise every env times out on the same step,
         # for ever after, and each of those steps is a spike in the returns and the value loss.
-        gen = torch.Generator().manual_seed(int(self.cfg.seed))
-        start = torch.randint(0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32)
-        wp.to_torch(self.episode_step).copy_(start)
+        if self.cfg.stagger_episodes:
+            gen = torch.Generator().manual_seed(int(self.cfg.seed))
+            start = torch.randint(
+                0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32
+            )
+            wp.to_torch(self.episode_step).copy_(start)
         return self._obs_dict()
 
     def step(self, actions: torch.Tensor):

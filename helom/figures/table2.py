@@ -43,7 +43,11 @@ def make(ctx: Context) -> dict:
         raise RuntimeError("helom/figures/table2.py PAPER: rows differ from scripts/eval_tracking.py ROWS")
     s = ctx.sizes
     n = s.tracking_envs
-    env = ControllerEnv(ControllerEnvConfig(num_envs=n, device=ctx.device, seed=ctx.seed, domain_rand=False))
+    env = ControllerEnv(
+        ControllerEnvConfig(
+            num_envs=n, device=ctx.device, seed=ctx.seed, domain_rand=False, stagger_episodes=False
+        )
+    )
     driver = PolicyDriver(ctx.controller, n, env.obs_dims["policy"], env.device)
     rows = []
     for (metric, label, col, rng, mode, _), paper in progress(
