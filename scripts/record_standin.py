@@ -119,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
         written.append(path)
         err = rec.q - rec.q_cmd
         print(
-            f"{path.name}: {n} samples, {rec.n_joints} joints, |q - q_cmd| rms {np.sqrt((err**2).mean()):.4f} rad, "
+            f"{path.name}: {n} samples, {rec.n_joints} joints, "
+            f"|q - q_cmd| rms {np.sqrt((err**2).mean()):.4f} rad, "
             f"|tau| max {np.abs(rec.tau).max():.1f} Nm, base travelled "
             f"{float(torch.linalg.norm(sim.t.qpos[w, :2])):.2f} m"
         )
