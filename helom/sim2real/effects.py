@@ -383,6 +383,11 @@ def _add_rotor(spec, model, nom: JointNominal, acts, jm: float, k: float, w: flo
     )
     for a in acts:
         a.target = rname
+        if getattr(a, "inheritrange", 0) > 0:
+            # inheritrange reads the target joint's range, and the rotor has none: make it explicit
+            a.inheritrange = 0
+            a.ctrlrange = model.actuator_ctrlrange[model.actuator(a.name).id].copy()
+            a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     ten = spec.add_tendon(name=nom.name + TRANSMISSION_SUFFIX)
     ten.wrap_joint(nom.name, 1.0)
     ten.wrap_joint(rname, -1.0)
