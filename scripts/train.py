@@ -3,7 +3,7 @@
     python scripts/train.py --device cpu                      # short real controller run (~10 min, 2 cores)
     python scripts/train.py --device cuda --num-envs 4096 --iterations 1500
     python scripts/train.py --device cuda --resume runs/controller/model_500.pt --iterations 500
-    python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/controller/model.pt
+    python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/controller/policy.pt
     NCCL_NVLS_ENABLE=0 torchrun --nproc_per_node=4 scripts/train.py --distributed --device cuda \
         --num-envs 16384                                   # 4 GPUs, 4096 envs each
 
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -46,6 +47,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         type=float,
         default=None,
         help="stop (with a checkpoint) once this much wall time has passed, even before --iterations",
+    )
+    p.add_argument(
+        "--standin",
+        nargs="?",
+        const="{}",
+        default=None,
+        metavar="JSON",
+        help="controller stage: simulate the measured-robot stand-in (series-elastic actuators, latency, "
+        "friction, torque-speed; docs/STANDIN.md), optionally with StandInConfig fields as JSON",
     )
     p.add_argument(
         "--controller", type=Path, default=None, help="planner stage: frozen controller checkpoint"
@@ -173,15 +183,28 @@ def build_controller(device: str, num_envs: int, a: argparse.Namespace, log_dir:
     from helom.rl.config import controller_config
     from helom.rl.runner import OnPolicyRunner
 
+    standin_cfg = None
+    if a.standin is not None:  # checked before the (slow) env build
+        from helom.sim.standin import StandInConfig, attach_standin
+
+        try:
+            standin_cfg = StandInConfig(**json.loads(a.standin))
+        except (json.JSONDecodeError, TypeError) as e:
+            sys.exit(f"error: --standin {a.standin!r}: expected a JSON object of StandInConfig fields ({e})")
     env_cfg = ControllerEnvConfig(num_envs=num_envs, device=device, seed=a.seed)
     env = ControllerEnv(env_cfg)
+    env_record = dataclasses.asdict(env_cfg)
+    if standin_cfg is not None:
+        attach_standin(env.sim, standin_cfg)
+        env_record["standin"] = dataclasses.asdict(standin_cfg)
+        print(f"measured-robot stand-in attached: {standin_cfg}")
     cfg = controller_config(
         seed=a.seed,
         save_interval=a.save_interval,
         num_steps_per_env=a.steps_per_env,
         progress_bar=not a.no_progress,
     )
-    runner = OnPolicyRunner(env, cfg, log_dir=log_dir, env_cfg=dataclasses.asdict(env_cfg))
+    runner = OnPolicyRunner(env, cfg, log_dir=log_dir, env_cfg=env_record)
     return runner, env
 
 
