@@ -28,8 +28,9 @@ PAPER = (  # (HeLoM, PD only, AcNet only) mu|e| [min e, max e], hardware; rows a
     ("0.008 [-0.011, 0.012]", "0.010 [-0.018, 0.026]", "0.070 [-0.122, 0.051]"),
 )
 UNAVAILABLE = {
-    "helom": "not available: no actuator-net-refined (hybrid) controller yet, no measured-robot stand-in",
-    "acnet_only": "not available: no ACNet-only controller yet, no measured-robot stand-in",
+    "helom": "not available: no actuator-net-refined (hybrid) controller trained yet (needs the GPU); "
+    "the measured-robot stand-in exists (helom/sim/standin.py) but is not used for this table yet",
+    "acnet_only": "not available: no ACNet-only controller trained yet (needs the GPU)",
 }
 
 
