@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import mujoco_warp as mjw
-import numpy as np
 import torch
 import warp as wp
 
@@ -207,7 +206,3 @@ class BatchedSim:
     def model_view(self, name: str) -> torch.Tensor:
         """Zero-copy torch view of a (batched) model field, e.g. 'body_mass' (nworld, nbody)."""
         return wp.to_torch(getattr(self.m, name))
-
-
-def home_ctrl(mjm: mujoco.MjModel) -> np.ndarray:
-    return mjm.key_ctrl[mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, "home")].copy()
