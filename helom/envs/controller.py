@@ -256,7 +256,7 @@ class ControllerEnv:
         if self._steps % self.cfg.overflow_check_every == 0:
             self.sim.check_overflow()
         done = self.termination.done_torch.bool()
-        extras = {"time_outs": self.termination.timeout_torch.bool(), "episode": self._episode_log(done)}
+        extras = {"time_outs": self.termination.timeout_torch.bool(), "episode_sums": self._episode_log(done)}
         return self._obs_dict(), self.reward.reward_torch, done, extras
 
     # ---- the step, as Warp launches only (captured on the GPU) ---------------------------------------
@@ -345,11 +345,14 @@ class ControllerEnv:
         self._critic[:, policy.shape[1] :].copy_(priv)
         return {"policy": policy, "critic": self._critic, "estimator_target": priv[:, 0:3]}
 
-    def _episode_log(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Per-second averages of each reward term over the episodes that ended at this step."""
-        seconds = (self.finished_len_t[done].float() * self.dt).clamp(min=self.dt)[:, None]
-        per_second = self.finished_sum_t[done] / seconds
-        return {name: per_second[:, k] for k, name in enumerate(REWARD_TERMS)}
+    def _episode_log(self, done: torch.Tensor) -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
+        """Per-second averages of each reward term over the episodes that ended at this step, as
+        (sum, count) device tensors: masked reductions, no host sync (the runner divides once)."""
+        mask = done.to(torch.float32)
+        seconds = (self.finished_len_t.to(torch.float32) * self.dt).clamp(min=self.dt)
+        per_second = self.finished_sum_t * (mask / seconds)[:, None]
+        sums, count = per_second.sum(0), mask.sum()
+        return {name: (sums[k], count) for k, name in enumerate(REWARD_TERMS)}
 
     # ---- helpers ------------------------------------------------------------------------------------
     def _home_foot_positions(self, sites: list[int]) -> np.ndarray:

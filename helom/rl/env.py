@@ -24,6 +24,9 @@ class VecEnv(Protocol):
       "time_outs": (N,) bool, episode cut by the time limit (bootstrapped, not treated as terminal);
       "episode":   dict name -> tensor of the sums of the episodes that ended at this step (any shape,
                    its mean is logged as Episode/<name>; empty tensors are skipped);
+      "episode_sums": dict name -> (sum, count) 0-dim tensors over the episodes that ended at this step;
+                   summed on the device over the rollout, Episode/<name> = sum / count (None when no
+                   episode ended): the sync-free alternative to "episode" for GPU envs;
       "log":       dict name -> float or tensor (mean logged as Log/<name>).
 
     Returned tensors may be zero-copy views of simulator (Warp) buffers that the next `step()` overwrites:

@@ -236,6 +236,7 @@ class OnPolicyRunner:
         done_count = torch.zeros((), device=dev)
         ep_terms: dict[str, list] = {}
         log_terms: dict[str, list] = {}
+        ep_sums: dict[str, list[torch.Tensor]] = {}  # name -> [sum, count], summed on the device
 
         def accumulate(store: dict[str, list], name: str, value: Any) -> None:
             if isinstance(value, torch.Tensor):
@@ -282,6 +283,12 @@ class OnPolicyRunner:
                 self._ep_length.mul_(1.0 - d)
                 for name, v in extras.get("episode", {}).items():
                     accumulate(ep_terms, name, v)
+                for name, (v_sum, v_count) in extras.get("episode_sums", {}).items():
+                    entry = ep_sums.setdefault(
+                        name, [torch.zeros((), device=dev), torch.zeros((), device=dev)]
+                    )
+                    entry[0] += v_sum.detach().to(dev, torch.float32)
+                    entry[1] += v_count.detach().to(dev, torch.float32)
                 for name, v in extras.get("log", {}).items():
                     accumulate(log_terms, name, v)
             alg.compute_returns(self._obs)
@@ -303,12 +310,22 @@ class OnPolicyRunner:
             for name, (s, c) in store.items():
                 names.append(f"{prefix}/{name}")
                 vals.append(torch.as_tensor(s / c, dtype=torch.float32, device=dev))
+        sum_names = list(ep_sums)
+        for name in sum_names:
+            names.append(f"Episode/{name}")
+            vals.append(ep_sums[name][0] / ep_sums[name][1].clamp(min=1.0))
+        vals += [ep_sums[name][1] for name in sum_names]  # counts last: they decide which are None
         floats = torch.stack([torch.as_tensor(v, dtype=torch.float32, device=dev) for v in vals]).tolist()
+        counts = floats[len(floats) - len(sum_names) :]
+        del floats[len(floats) - len(sum_names) :]
         n_done = floats.pop(3)
         out: dict[str, float | None] = dict(zip(names, floats, strict=True))
         if n_done == 0:
             out["Train/mean_episode_return"] = None
             out["Train/mean_episode_length"] = None
+        for name, c in zip(sum_names, counts, strict=True):
+            if c == 0:
+                out[f"Episode/{name}"] = None
         return out
 
     def _check_finite(self, tensors: dict[str, torch.Tensor], where: str) -> None:

@@ -38,7 +38,8 @@ def test_step_rewards_and_episode_sums(env):
         total += rew
     # the episode sums are the dt-weighted terms; their row sum is the summed reward
     torch.testing.assert_close(env.reward.episode_sum_torch.sum(1), total, atol=1e-5, rtol=1e-4)
-    assert set(extras["episode"]) == set(REWARD_TERMS)
+    assert set(extras["episode_sums"]) == set(REWARD_TERMS)
+    assert all(float(c) == 0 for _, c in extras["episode_sums"].values())  # nobody finished
     # standing still with default targets: orientation and vertical-velocity penalties are tiny
     col = REWARD_TERMS.index("r_orientation")
     assert env.reward.terms_torch[:, col].abs().max() < 0.01
@@ -51,7 +52,12 @@ def test_fall_terminates_and_resets(env):
     obs, rew, done, extras = env.step(torch.zeros(4, 18))
     assert done.tolist() == [False, True, False, False]
     assert not extras["time_outs"].any()
-    assert len(extras["episode"]["r_orientation"]) == 1
+    total, count = extras["episode_sums"]["r_orientation"]
+    assert float(count) == 1
+    # the logged value is world 1's episode sum per second of its (one-step) episode
+    col = REWARD_TERMS.index("r_orientation")
+    expected = env.finished_sum_t[1, col] / (env.finished_len_t[1].float() * env.dt)
+    torch.testing.assert_close(total, expected)
     assert env.sim.t.qpos[1, 2] > 0.15  # reset to the home height
     assert env.episode_step.numpy()[1] == 0
 

@@ -174,3 +174,27 @@ def test_onnx_export_matches_torchscript(tmp_path):
     obs = history[:, -1].contiguous()
     (out,) = ReferenceEvaluator(model).run(None, {"obs": obs.numpy(), "history": history.numpy()})
     torch.testing.assert_close(torch.from_numpy(out), module(obs, history), rtol=1e-5, atol=1e-5)
+
+
+class _EpisodeSumsEnv(PointMassEnv):
+    """Reports a constant per-episode value through the sync-free (sum, count) channel."""
+
+    def step(self, actions):
+        obs, rew, done, extras = super().step(actions)
+        d = done.float()
+        extras = dict(
+            extras, episode_sums={"const": ((2.5 * d).sum(), d.sum()), "never": (d.sum() * 0, d.sum() * 0)}
+        )
+        return obs, rew, done, extras
+
+
+def test_episode_sums_are_averaged_and_empty_ones_are_none():
+    env = _EpisodeSumsEnv(num_envs=16, seed=0)
+    runner = OnPolicyRunner(env, shrink(controller_config(seed=0, progress_bar=False, log_every=0)))
+    recs = runner.learn(4)
+    finished = [r for r in recs if r["Train/mean_episode_length"] is not None]
+    assert finished, "the toy env must end some episodes within 4 iterations"
+    for r in recs:
+        assert r["Episode/never"] is None
+        ended = r["Train/mean_episode_length"] is not None
+        assert (r["Episode/const"] == pytest.approx(2.5)) if ended else (r["Episode/const"] is None)
