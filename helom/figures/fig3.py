@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from helom.figures.checkpoints import planner_file, push_policies
 from helom.figures.common import Context, pyplot, save_figure, write_json
-from helom.figures.plots import draw_errors, draw_topview, outcome_text, state_indices
+from helom.figures.plots import draw_errors, draw_snapshots, draw_topview, outcome_text, state_indices
 from helom.figures.push import FIG3_SCENARIO, make_env, run_push
 
 NAME = "fig3_push"
@@ -48,11 +48,8 @@ def make(ctx: Context) -> dict:
         fontsize=9,
     )
     draw_errors(fig.add_subplot(gs[1, :]), rec, states, LETTERS)
-    for j, (k, img) in enumerate(zip(snaps, frames, strict=True)):
-        a = fig.add_subplot(gs[2, j])
-        a.imshow(img)
-        a.set_axis_off()
-        a.set_title(f"({LETTERS[SNAPSHOTS[j]]}) t = {rec.time[k]:.1f} s", fontsize=8)
+    titles = [f"({LETTERS[SNAPSHOTS[j]]}) t = {rec.time[k]:.1f} s" for j, k in enumerate(snaps)]
+    draw_snapshots(fig, [gs[2, j] for j in range(len(frames))], frames, titles)
     fig.tight_layout()
     png = save_figure(fig, ctx.out / f"{NAME}.png", dpi=80)
     side = ctx.provenance(

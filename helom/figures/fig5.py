@@ -9,7 +9,7 @@ import numpy as np
 
 from helom.figures.checkpoints import planner_file, push_policies
 from helom.figures.common import Context, pyplot, save_figure, scripts_module, write_json
-from helom.figures.plots import draw_errors, draw_topview, outcome_text, outline
+from helom.figures.plots import draw_errors, draw_snapshots, draw_topview, outcome_text, outline
 from helom.figures.push import FIG5_SCENARIO, make_env, run_push
 
 NAME = "fig5_disturbance"
@@ -81,11 +81,8 @@ def make(ctx: Context) -> dict:
         fontsize=9,
     )
     draw_errors(fig.add_subplot(gs[1, :]), rec)
-    for j, (s, img) in enumerate(zip(snaps, frames, strict=True)):
-        a = fig.add_subplot(gs[2, j])
-        a.imshow(img)
-        a.set_axis_off()
-        a.set_title(f"{names[j]}, t = {rec.time[s]:.1f} s", fontsize=8)
+    titles = [f"{names[j]}, t = {rec.time[s]:.1f} s" for j, s in enumerate(snaps)]
+    draw_snapshots(fig, [gs[2, j] for j in range(len(frames))], frames, titles)
     fig.tight_layout()
     png = save_figure(fig, ctx.out / f"{NAME}.png", dpi=80)
     side = ctx.provenance(

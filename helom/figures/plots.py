@@ -60,6 +60,15 @@ def _circle(x, y, alpha):
     return Circle((x, y), ROBOT_RADIUS, fill=False, ec="tab:blue", alpha=alpha, lw=1)
 
 
+def draw_snapshots(fig, specs, images, titles: list[str]) -> None:
+    """Rendered snapshots in the given subplot specs (one per image), each with its title."""
+    for j, (img, title) in enumerate(zip(images, titles, strict=True)):
+        a = fig.add_subplot(specs[j])
+        a.imshow(img)
+        a.set_axis_off()
+        a.set_title(title, fontsize=8)
+
+
 def draw_errors(ax, rec: PushRecord, states: list[int] | None = None, labels: str = "abcdefgh"):
     """Object-goal distance (left axis) and yaw error (right axis) over time, success thresholds."""
     t = rec.time
