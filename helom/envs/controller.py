@@ -15,6 +15,7 @@ import numpy as np
 import torch
 import warp as wp
 
+from helom.deploy.sidecar import home_foot_positions
 from helom.envs import kernels as K
 from helom.model.daisy import JOINT_NAMES
 from helom.model.scene import SceneConfig
@@ -135,7 +136,11 @@ class ControllerEnv:
         self.default_joint_pos = mjm.key_ctrl[sim.home_key][self.actuator_id].astype(np.float32)
         foot_sites = [sim.name2id(obj.mjOBJ_SITE, f) for f in ALL_FEET]
         touch = [mjm.sensor_adr[sim.name2id(obj.mjOBJ_SENSOR, f + "_touch")] for f in ALL_FEET]
-        self.default_foot_pos = self._home_foot_positions(foot_sites)  # (6, 3) base frame
+        # (6, 3) base frame, joints at their home targets (not the sagged keyframe angles); the
+        # deployment sidecar computes its default command with the same function
+        self.default_foot_pos = home_foot_positions(
+            mjm, "root", JOINT_NAMES, self.default_joint_pos, ALL_FEET
+        ).astype(np.float32)
 
         with wp.ScopedDevice(dev):
             self.action_in = wp.zeros((n, self.num_actions), dtype=float)
@@ -355,16 +360,6 @@ class ControllerEnv:
         return {name: (sums[k], count) for k, name in enumerate(REWARD_TERMS)}
 
     # ---- helpers ------------------------------------------------------------------------------------
-    def _home_foot_positions(self, sites: list[int]) -> np.ndarray:
-        mjm = self.sim.mjm
-        d = mujoco.MjData(mjm)
-        mujoco.mj_resetDataKeyframe(mjm, d, self.sim.home_key)
-        d.qpos[self.joint_qposadr] = mjm.key_ctrl[self.sim.home_key][self.actuator_id]  # targets, not sag
-        mujoco.mj_kinematics(mjm, d)
-        base = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, "base")
-        r = d.xmat[base].reshape(3, 3)
-        return np.array([(d.site_xpos[s] - d.xpos[base]) @ r for s in sites], np.float32)
-
     def set_command_ranges(self, low: np.ndarray, high: np.ndarray) -> None:
         """Evaluation ranges (offsets from the default command, (9,) each)."""
         self.commands.set_ranges(low, high)
