@@ -10,6 +10,11 @@ Layouts
 - history (nworld, nact, 2 H): [e_t, e_{t-1}, ..., e_{t-H+1}, v_t, ..., v_{t-H+1}], e = target - q,
   v = qvel; actuator_history_kernel shifts it and writes the newest sample (call it once per history
   interval, e.g. every substep when the network was trained at the substep period).
+- For a history interval of `lag` substeps evaluated at every substep (helom/sim/actuator_net.py):
+  a ring of per-substep samples (nworld, nact, 2 L), L = lag (H - 1) + 1, in the history layout,
+  shifted every substep by actuator_history_kernel; actuator_net_sample_kernel picks every lag-th
+  sample of it into the network input. actuator_net_latch_kernel, launched first, takes ctrl over as
+  kernels/actuator_torque_mode.py describes and refills the ring of a reset world.
 - weights, stacked over nnet networks: w1 (nnet, H1, 2H), b1 (nnet, H1), w2 (nnet, H2, H1),
   b2 (nnet, H2), w3 (nnet, H2), b3 (nnet,), in_scale (nnet, 2H), out_scale (nnet,);
   torque = out_scale * (w3 . softsign(w2 softsign(w1 (x * in_scale) + b1) + b2) + b3).
@@ -23,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
+
+from kernels.actuator_torque_mode import in_position_mode, just_reset, latch_target, set_torque_mode, vec10
 
 wp.set_module_options({"enable_backward": False})  # evaluated in the simulator, never differentiated
 
@@ -48,6 +55,67 @@ def actuator_history_kernel(
         history_out[worldid, actid, H + k] = history_in[worldid, actid, H + k - 1]
     history_out[worldid, actid, 0] = target_in[worldid, actid] - qpos_in[worldid, act_qposadr[actid]]
     history_out[worldid, actid, H] = qvel_in[worldid, act_dofadr[actid]]
+
+
+@wp.kernel
+def actuator_net_latch_kernel(
+    # Model:
+    act_id: wp.array[int],
+    act_qposadr: wp.array[int],
+    act_dofadr: wp.array[int],
+    target_range: wp.array2d[float],
+    # Data in:
+    qpos_in: wp.array2d[float],
+    qvel_in: wp.array2d[float],
+    qacc_warmstart_in: wp.array2d[float],
+    ctrl_in: wp.array2d[float],
+    torque_in: wp.array2d[float],
+    biasprm_in: wp.array2d[vec10],
+    # Data out:
+    target_out: wp.array2d[float],
+    ring_out: wp.array3d[float],
+    gainprm_out: wp.array2d[vec10],
+    biasprm_out: wp.array2d[vec10],
+):
+    """Latch the target of actuator i from ctrl (torque_in: what was written last); target_range (nact, 2)
+    clips it as the position servo's ctrlrange would (lo > hi: no clip). A reset world's ring is
+    filled with its current error and zero velocity, as if it had rested there."""
+    worldid, i = wp.tid()
+    a = act_id[i]
+    dof = act_dofadr[i]
+    if in_position_mode(biasprm_in[worldid % biasprm_in.shape[0], a]):
+        set_torque_mode(worldid, a, gainprm_out, biasprm_out)
+    reset = just_reset(worldid, dof, qvel_in, qacc_warmstart_in)
+    tgt = latch_target(reset, ctrl_in[worldid, a], torque_in[worldid, i], target_out[worldid, i])
+    lo = target_range[i, 0]
+    hi = target_range[i, 1]
+    if lo <= hi:
+        tgt = wp.clamp(tgt, lo, hi)
+    target_out[worldid, i] = tgt
+    if reset:
+        L = ring_out.shape[2] // 2
+        e = tgt - qpos_in[worldid, act_qposadr[i]]
+        for k in range(L):
+            ring_out[worldid, i, k] = e
+            ring_out[worldid, i, L + k] = 0.0
+
+
+@wp.kernel
+def actuator_net_sample_kernel(
+    # Model:
+    lag: int,
+    # Data in:
+    ring_in: wp.array3d[float],
+    # Data out:
+    history_out: wp.array3d[float],
+):
+    """history[.., k] = ring[.., k lag] for the errors and the velocities (newest first in both)."""
+    worldid, actid = wp.tid()
+    H = history_out.shape[2] // 2
+    L = ring_in.shape[2] // 2
+    for k in range(H):
+        history_out[worldid, actid, k] = ring_in[worldid, actid, k * lag]
+        history_out[worldid, actid, H + k] = ring_in[worldid, actid, L + k * lag]
 
 
 @wp.func

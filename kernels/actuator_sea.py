@@ -15,16 +15,12 @@ a velocity-level projection that sticks when it can):
     w*      = (omega_m + h (tau_m_spring_part) / J_m) / (1 + h kd' / J_m),  f = h mu / J_m / (1 + h kd' / J_m)
     omega_m' = 0 if |w*| <= f else w* - f sign(w*);   theta_m' = theta_m + h omega_m'
 
-tau_out is written to ctrl and the actuator is switched to torque mode in its world (gainprm = [1, 0..],
-biasprm = 0), so MuJoCo applies ctrl as the actuator force (still clamped by its forcerange).
-
-Sharing ctrl with whoever writes the targets: the kernel remembers the torque it wrote (tau_last);
-a ctrl value that differs from it is a new target, latched into `target`. The servo kp / kd are read
-from the actuator's position-mode gains whenever they are found in position mode (biasprm[1] != 0:
-at attach time and after a domain randomizer rewrote them), so per-world gain randomization carries
-over to the motor-side servo. A world whose actuator joint has qvel == 0 and qacc_warmstart == 0
-exactly was just reset (the reset kernels zero both; a physics step essentially never does): the
-motor restarts at rest at the joint angle with the latency buffer filled with the current target.
+tau_out is written to ctrl in torque mode, sharing ctrl with whoever writes the targets as described
+in kernels/actuator_torque_mode.py (the torque last written is tau_last, new targets are latched into
+`target`). The servo kp / kd are read from the actuator's position-mode gains whenever they are found
+in position mode (at attach time and after a domain randomizer rewrote them), so per-world gain
+randomization carries over to the motor-side servo. After a reset the motor restarts at rest at the
+joint angle with the latency buffer filled with the current target.
 
 Per-actuator parameters are (nworld or 1, n) rows indexed worldid % shape[0]; tau_peak <= 0 means no
 torque limit, qd_max <= 0 no torque-speed curve, delay is in substeps (< ring length).
@@ -34,10 +30,11 @@ from __future__ import annotations
 
 import warp as wp
 
+from kernels.actuator_torque_mode import in_position_mode, just_reset, latch_target, set_torque_mode, vec10
+
 wp.set_module_options({"enable_backward": False})  # evaluated in the simulator, never differentiated
 
-vec10 = wp.types.vector(length=10, dtype=float)
-"""Same layout as mujoco_warp's vec10 (actuator_gainprm / actuator_biasprm element type)."""
+__all__ = ["sea_substep_kernel", "sea_torque_limit", "vec10"]
 
 
 @wp.func
@@ -103,23 +100,19 @@ def sea_substep_kernel(
     bw = worldid % biasprm_in.shape[0]
     gain = gainprm_in[gw, a]
     bias = biasprm_in[bw, a]
-    if bias[1] != 0.0:  # position mode (nominal, or rewritten by a randomizer): latch its kp / kd
+    if in_position_mode(bias):  # nominal, or rewritten by a randomizer: latch its kp / kd
         servo_kp_out[worldid, i] = gain[0]
         servo_kd_out[worldid, i] = -bias[2]
-        tgain = vec10(0.0)
-        tgain[0] = 1.0
-        gainprm_out[worldid, a] = tgain
-        biasprm_out[worldid, a] = vec10(0.0)
+        set_torque_mode(worldid, a, gainprm_out, biasprm_out)
 
-    if qd == 0.0 and qacc_warmstart_in[worldid, dof] == 0.0:  # just reset
+    reset = just_reset(worldid, dof, qvel_in, qacc_warmstart_in)
+    target_out[worldid, i] = latch_target(reset, c, tau_last_out[worldid, i], target_out[worldid, i])
+    if reset:
         motor_pos_out[worldid, i] = q
         motor_vel_out[worldid, i] = 0.0
-        target_out[worldid, i] = c
         for k in range(L):
             ring_out[worldid, i, k] = c
         ring_head_out[worldid, i] = 0
-    elif c != tau_last_out[worldid, i]:  # someone wrote a new target into ctrl
-        target_out[worldid, i] = c
 
     head = (ring_head_out[worldid, i] + 1) % L
     ring_head_out[worldid, i] = head

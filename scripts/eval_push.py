@@ -245,6 +245,17 @@ def main(argv: list[str] | None = None) -> int:
         },
         "table_i": {},
     }
+    out = a.out
+    if out is None:
+        base = a.policy if a.policy.is_dir() else a.policy.parent
+        out = base / "eval_push.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def save(complete: bool = False) -> None:
+        # After every method, so a run cut short (a time limit) keeps what it measured.
+        results["complete"] = complete
+        out.write_text(json.dumps(results, indent=2))
+
     print(f"Table I: {a.episodes} episodes per method on {device}")
     planners = {}
     for key in TABLE_I:
@@ -254,12 +265,14 @@ def main(argv: list[str] | None = None) -> int:
         res = run_episodes(planners[key], controller, a.episodes, a, device, label=TABLE_I[key][0])
         name, p_sr, p_t = TABLE_I[key]
         results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
+        save()
 
     helom = planners["helom"]
     if a.disturb:
         print("Robustness: mid-push disturbance (Fig. 5)")
         res = run_episodes(helom, controller, a.episodes, a, device, disturb=True, label="HeLoM, disturbed")
         results["disturb"] = {**res, "disturbance": DISTURB}
+        save()
     if a.ood:
         print("Robustness: out-of-distribution objects")
         results["ood"] = {}
@@ -270,6 +283,7 @@ def main(argv: list[str] | None = None) -> int:
                     helom, controller, a.episodes, a, device, objects=r, label=f"HeLoM, {kind}"
                 )
                 results["ood"][kind] = {**res, "ranges": dataclasses.asdict(r)}
+                save()
                 continue
             folders = irregular_folders()
             per = [a.episodes // len(folders) + (i < a.episodes % len(folders)) for i in range(len(folders))]
@@ -302,12 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     for kind, row in results.get("ood", {}).items():
         print(f"{'HeLoM, OOD ' + kind:40s} {row['success_rate']:11.1f}")
 
-    out = a.out
-    if out is None:
-        base = a.policy if a.policy.is_dir() else a.policy.parent
-        out = base / "eval_push.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2))
+    save(complete=True)
     print(f"results: {out}")
     return 0
 

@@ -27,6 +27,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.envs.controller import ControllerEnv, ControllerEnvConfig  # noqa: E402
 from helom.envs.policy_driver import PolicyDriver  # noqa: E402
+from helom.sim.actuator_options import (  # noqa: E402
+    ActuatorModel,
+    add_actuator_model_args,
+    check_actuator_model_args,
+)
 from helom.sim.device import DeviceError, resolve_device  # noqa: E402
 
 # (metric, range label, command columns, absolute range or offset range, paper HeLoM mean|e|).
@@ -85,7 +90,7 @@ def evaluate_row(
     return torch.cat(errors).numpy()
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument(
         "--policy", type=Path, required=True, help="exported controller policy.pt (sidecar beside)"
@@ -97,16 +102,28 @@ def main() -> None:
     p.add_argument("--settle", type=float, default=1.0)
     p.add_argument("--seed", type=int, default=123)
     p.add_argument("--out", type=Path, default=None, help="write the table as JSON here")
-    a = p.parse_args()
+    add_actuator_model_args(p)
+    a = p.parse_args(argv)
+    check_actuator_model_args(p, a)
+    return a
+
+
+def main(argv: list[str] | None = None) -> None:
+    a = parse_args(argv)
     try:
         device = resolve_device(a.device)
-    except DeviceError as e:
+        actuators = ActuatorModel.from_args(a)
+    except (DeviceError, ValueError) as e:
         sys.exit(f"error: {e}")
     n = a.num_envs or (16 if device == "cpu" else 1024)
     # no staggered first episodes: every env starts its 20 s evaluation episode at step 0
     cfg = ControllerEnvConfig(num_envs=n, device=device, seed=a.seed, stagger_episodes=False)
     cfg.termination = dataclasses.replace(cfg.termination, max_episode_steps=int(a.seconds / 0.02) + 1)
     env = ControllerEnv(cfg)
+    try:
+        actuator_record = actuators.attach(env.sim)
+    except ValueError as e:
+        sys.exit(f"error: {e}")
     driver = PolicyDriver(a.policy, n, env.obs_dims["policy"], env.device)
     rows = []
     print(f"{'Metric':18} {'Range':22} {'sim mean|e| [min e, max e]':34} paper HeLoM")
@@ -138,6 +155,8 @@ def main() -> None:
                     "hold": a.hold,
                     "settle": a.settle,
                     "seed": a.seed,
+                    "standin": actuator_record.get("standin"),
+                    "actuator_net": actuator_record.get("actuator_net"),
                     "rows": rows,
                 },
                 indent=2,

@@ -22,6 +22,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from helom.sim.actuator_options import (  # noqa: E402
+    ActuatorModel,
+    add_actuator_model_args,
+    check_actuator_model_args,
+)
 from helom.sim.device import DeviceError, resolve_device  # noqa: E402
 
 DEFAULTS = {  # (num_envs, iterations) by device kind: CPU runs are smoke/quickstart sized
@@ -48,15 +53,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="stop (with a checkpoint) once this much wall time has passed, even before --iterations",
     )
-    p.add_argument(
-        "--standin",
-        nargs="?",
-        const="{}",
-        default=None,
-        metavar="JSON",
-        help="controller stage: simulate the measured-robot stand-in (series-elastic actuators, latency, "
-        "friction, torque-speed; docs/STANDIN.md), optionally with StandInConfig fields as JSON",
-    )
+    add_actuator_model_args(p, "controller stage: ")
     p.add_argument(
         "--controller", type=Path, default=None, help="planner stage: frozen controller checkpoint"
     )
@@ -69,12 +66,30 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--no-smoothness", action="store_true", help="planner ablation: w/o L2C2 smoothness loss")
     p.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="controller stage: override a ControllerEnvConfig field by dotted path, value as JSON "
+        "(e.g. --env rewards.sigma_xy=0.1); repeatable; saved in the run's config",
+    )
+    p.add_argument(
+        "--snapshots",
+        action="store_true",
+        help="also export the policy (TorchScript + sidecar) at every checkpoint into <log-dir>/snapshots/"
+        "it_<N>/, to evaluate how tracking improved with training time",
+    )
+    p.add_argument(
         "--distributed",
         action="store_true",
         help="one rank of a torchrun job (NCCL on cuda:<LOCAL_RANK>, gloo on cpu); --num-envs is the total "
         "over all ranks, rank 0 alone writes --log-dir",
     )
-    return p.parse_args(argv)
+    a = p.parse_args(argv)
+    check_actuator_model_args(p, a)
+    if a.stage != "controller" and (a.standin is not None or a.actuator_net is not None):
+        p.error("--standin / --actuator-net are options of the controller stage")
+    return a
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -89,6 +104,8 @@ def main(argv: list[str] | None = None) -> None:
     log_dir = a.log_dir or Path("runs") / a.stage
     if a.resume is not None and not a.resume.is_file():
         sys.exit(f"error: --resume {a.resume}: no such checkpoint file")
+    if a.env and a.stage != "controller":
+        sys.exit("error: --env overrides ControllerEnvConfig fields: controller stage only")
     if a.distributed:
         return main_distributed(a, device, num_envs, iterations, log_dir)
     if a.stage == "controller":
@@ -101,7 +118,8 @@ def main(argv: list[str] | None = None) -> None:
         runner.load(a.resume, resume=True)
         print(f"resumed from {a.resume} at iteration {runner.iteration}")
     print(f"training {a.stage}: {num_envs} envs on {device}, {iterations} iterations -> {log_dir}")
-    learn(runner, iterations, a.max_minutes, a.save_interval)
+    on_chunk = snapshot_exporter(runner, log_dir / "snapshots") if a.snapshots else None
+    learn(runner, iterations, a.max_minutes, a.save_interval, on_chunk=on_chunk)
     paths = runner.export(log_dir / "export")
     print("exported:", ", ".join(str(p) for p in paths.values()))
     print(f"training curves: {log_dir / 'training_curves.png'}")
@@ -156,11 +174,29 @@ def main_distributed(
         teardown()
 
 
-def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=None) -> None:
+def snapshot_exporter(runner, directory: Path):
+    """Callable that exports the current policy to directory/it_<N>/ with the training wall time so far."""
+    t0 = time.monotonic()
+
+    def export() -> None:
+        out = directory / f"it_{runner.iteration}"
+        runner.export(out, onnx=False)
+        info = {
+            "iteration": runner.iteration,
+            "env_steps": runner.total_env_steps,
+            "wall_s": time.monotonic() - t0,
+        }
+        (out / "snapshot.json").write_text(json.dumps(info))
+
+    return export
+
+
+def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=None, on_chunk=None) -> None:
     """Run `iterations` PPO iterations, in chunks so that a wall-time budget ends with a checkpoint.
 
-    ctx: the DistributedContext of a multi-rank run; rank 0's clock decides the stop for all ranks."""
-    if max_minutes is None:
+    ctx: the DistributedContext of a multi-rank run; rank 0's clock decides the stop for all ranks.
+    on_chunk: called after every chunk (e.g. to export a policy snapshot)."""
+    if max_minutes is None and on_chunk is None:
         runner.learn(iterations)
         return
     t0, done = time.monotonic(), 0
@@ -168,6 +204,10 @@ def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=No
         n = min(chunk, iterations - done)
         runner.learn(n)
         done += n
+        if on_chunk is not None:
+            on_chunk()
+        if max_minutes is None:
+            continue
         spent = (time.monotonic() - t0) / 60
         per_chunk = spent / (done / chunk)
         stop = spent + per_chunk > max_minutes
@@ -180,24 +220,24 @@ def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=No
 
 def build_controller(device: str, num_envs: int, a: argparse.Namespace, log_dir: Path):
     from helom.envs.controller import ControllerEnv, ControllerEnvConfig
-    from helom.rl.config import controller_config
+    from helom.rl.config import apply_overrides, controller_config
     from helom.rl.runner import OnPolicyRunner
 
-    standin_cfg = None
-    if a.standin is not None:  # checked before the (slow) env build
-        from helom.sim.standin import StandInConfig, attach_standin
-
-        try:
-            standin_cfg = StandInConfig(**json.loads(a.standin))
-        except (json.JSONDecodeError, TypeError) as e:
-            sys.exit(f"error: --standin {a.standin!r}: expected a JSON object of StandInConfig fields ({e})")
+    try:
+        actuators = ActuatorModel.from_args(a)  # checked before the (slow) env build
+    except ValueError as e:
+        sys.exit(f"error: {e}")
     env_cfg = ControllerEnvConfig(num_envs=num_envs, device=device, seed=a.seed)
+    try:
+        env_cfg = apply_overrides(env_cfg, a.env, what="--env")
+    except ValueError as e:
+        sys.exit(f"error: {e}")
     env = ControllerEnv(env_cfg)
     env_record = dataclasses.asdict(env_cfg)
-    if standin_cfg is not None:
-        attach_standin(env.sim, standin_cfg)
-        env_record["standin"] = dataclasses.asdict(standin_cfg)
-        print(f"measured-robot stand-in attached: {standin_cfg}")
+    try:
+        env_record.update(actuators.attach(env.sim))
+    except ValueError as e:
+        sys.exit(f"error: {e}")
     cfg = controller_config(
         seed=a.seed,
         save_interval=a.save_interval,

@@ -84,3 +84,12 @@ def test_cuda_request_without_gpu():
         resolve_device("cuda")
     with pytest.raises(DeviceError, match="expected 'cpu'"):
         resolve_device("tpu")
+
+
+def test_cuda_graph_switch(monkeypatch):
+    from helom.sim.device import cuda_graphs_enabled
+
+    assert not cuda_graphs_enabled("cpu")
+    assert cuda_graphs_enabled("cuda:0")
+    monkeypatch.setenv("HELOM_CUDA_GRAPH", "0")
+    assert not cuda_graphs_enabled("cuda:0")

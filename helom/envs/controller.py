@@ -20,6 +20,7 @@ from helom.envs import kernels as K
 from helom.model.daisy import JOINT_NAMES
 from helom.model.scene import SceneConfig
 from helom.sim.batched import RANDOMIZED_FIELDS, BatchedSim, SimConfig
+from helom.sim.device import cuda_graphs_enabled
 from helom.sim.reset import reset_state_kernel
 from kernels.commands import CommandConfig, CommandSampler, command_default
 from kernels.domain_rand import DomainRandConfig, DomainRandomizer
@@ -218,7 +219,7 @@ class ControllerEnv:
         }
         self._critic = torch.zeros((n, self.obs_dims["critic"]), device=self.device)
         self._graph = None
-        self._use_graph = dev != "cpu"
+        self._use_graph = cuda_graphs_enabled(dev)
         self._steps = 0
         if self._use_graph:
             # torch and Warp share one stream, so torch's writes of actions and reads of observations

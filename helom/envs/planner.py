@@ -93,6 +93,7 @@ from helom.objects import (
     sample_object_params,
 )
 from helom.rl.history import ObservationHistory
+from helom.sim.device import cuda_graphs_enabled
 from kernels.commands import COMMAND_LAYOUT, P_LF_Y, P_RF_Y
 from kernels.curriculum import PLANNER_TARGET_HI, PLANNER_TARGET_LO, Curriculum, CurriculumConfig
 from kernels.domain_rand import DomainRandomizer
@@ -956,7 +957,7 @@ class PlannerEnv:
         self.obs_dims = {"policy": self.obs.nobs, "critic": self.obs.nobs + self.priv.npriv}
         self.reward_names = [name for name, _ in REWARD_GROUPS]
         self._graphs: dict[str, Any] = {}
-        self._use_graph = dev != "cpu"
+        self._use_graph = cuda_graphs_enabled(dev)
         self._steps = 0
 
     # ---- scene -------------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ critics and the L2C2 smoothness loss `L_smooth`.
 from __future__ import annotations
 
 import dataclasses
+import json
 import types
 import typing
 from dataclasses import dataclass, field
@@ -224,3 +225,47 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
     if origin in (typing.Union, types.UnionType):
         return value
     return value
+
+
+def apply_overrides(cfg: Any, assignments: list[str], what: str = "config") -> Any:
+    """A copy of dataclass `cfg` with dotted-path assignments applied, e.g. "rewards.sigma_xy=0.1".
+
+    Values are JSON (numbers, true/false, lists, quoted strings); a bare word is taken as a string.
+    Works on frozen dataclasses (copies with dataclasses.replace). Unknown fields raise ValueError
+    naming the path and the fields that exist."""
+    for item in assignments:
+        path, sep, text = item.partition("=")
+        if not sep or not path:
+            raise ValueError(f"{what} override {item!r}: expected FIELD.SUBFIELD=VALUE")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        cfg = _replace_path(cfg, path.split("."), value, what, path)
+    return cfg
+
+
+def _replace_path(obj: Any, keys: list[str], value: Any, what: str, full: str) -> Any:
+    if not dataclasses.is_dataclass(obj):
+        raise ValueError(f"{what} override {full!r}: {type(obj).__name__} has no fields")
+    names = [f.name for f in dataclasses.fields(obj)]
+    if keys[0] not in names:
+        raise ValueError(f"{what} override {full!r}: no field {keys[0]!r} in {type(obj).__name__} ({names})")
+    old = getattr(obj, keys[0])
+    if len(keys) > 1:
+        value = _replace_path(old, keys[1:], value, what, full)
+    elif dataclasses.is_dataclass(old):
+        raise ValueError(f"{what} override {full!r}: {keys[0]!r} is a group; set one of its fields")
+    elif isinstance(old, float) and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    elif (
+        old is not None
+        and type(value) is not type(old)
+        and not (isinstance(old, tuple) and isinstance(value, list))
+    ):
+        raise ValueError(
+            f"{what} override {full!r}: expected {type(old).__name__} like the default {old!r}, got {value!r}"
+        )
+    if isinstance(old, tuple) and isinstance(value, list):
+        value = tuple(value)
+    return dataclasses.replace(obj, **{keys[0]: value})

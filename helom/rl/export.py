@@ -204,8 +204,9 @@ def export_policy(
     env_info: Mapping[str, Any] | None = None,
     extra: Mapping[str, Any] | None = None,
     name: str = "policy",
+    onnx: bool = True,
 ) -> dict[str, Path]:
-    """Write <name>.pt (TorchScript), <name>.onnx (if possible) and <name>.json into directory."""
+    """Write <name>.pt (TorchScript), <name>.onnx (if possible and `onnx`) and <name>.json into directory."""
     directory = Path(directory)
     policy = ExportedPolicy(actor_critic, estimator)
     info: dict[str, Any] = {
@@ -233,7 +234,7 @@ def export_policy(
         info.update(extra)
     sidecar_text(env_info, info)  # validate before writing anything
     paths = {"torchscript": export_torchscript(policy, directory / f"{name}.pt")}
-    onnx_path = export_onnx(policy, directory / f"{name}.onnx")
+    onnx_path = export_onnx(policy, directory / f"{name}.onnx") if onnx else None
     if onnx_path is not None:
         paths["onnx"] = onnx_path
         info["onnx"] = onnx_path.name

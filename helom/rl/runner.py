@@ -514,8 +514,10 @@ class OnPolicyRunner:
 
         return policy
 
-    def export(self, directory: str | Path, env_info: dict[str, Any] | None = None) -> dict[str, Path]:
-        """TorchScript (+ ONNX when available) policy and JSON sidecar into `directory`.
+    def export(
+        self, directory: str | Path, env_info: dict[str, Any] | None = None, onnx: bool = True
+    ) -> dict[str, Path]:
+        """TorchScript (+ ONNX when available and `onnx`) policy and JSON sidecar into `directory`.
 
         env_info defaults to `env.export_info()` when the env has it."""
         from .export import export_policy
@@ -528,4 +530,5 @@ class OnPolicyRunner:
             directory,
             env_info=env_info,
             extra={"dt": float(self.env.dt), "iteration": self.iteration},
+            onnx=onnx,
         )

@@ -17,7 +17,7 @@ import torch
 import warp as wp
 
 from helom.model.scene import SceneConfig, build_scene
-from helom.sim.device import resolve_device
+from helom.sim.device import cuda_graphs_enabled, resolve_device
 from helom.sim.reset import reset_state_kernel
 
 # Model fields given one row per world, so that tasks can randomize them (Table IV, object table).
@@ -121,7 +121,7 @@ class BatchedSim:
         self.substep_hooks: list[Callable[[], None]] = []
         """Launched before every physics substep (e.g. an actuator network writing ctrl); captured."""
         self._graph = None
-        self._use_graph = cfg.use_graph and self.device != "cpu"
+        self._use_graph = cfg.use_graph and cuda_graphs_enabled(self.device)
 
     # ---- stepping ---------------------------------------------------------------------------------
     def _substeps(self) -> None:

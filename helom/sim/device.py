@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import warp as wp
 
 
@@ -32,3 +34,11 @@ def resolve_device(name: str) -> str:
 def torch_device(warp_device: str) -> str:
     """The torch device string for a Warp device name ('cpu' or 'cuda:N')."""
     return "cpu" if warp_device == "cpu" else warp_device
+
+
+def cuda_graphs_enabled(warp_device: str) -> bool:
+    """Whether to capture CUDA graphs on this device: on any GPU unless HELOM_CUDA_GRAPH=0.
+
+    The switch exists to tell a capture problem from a kernel problem (and to profile kernels one by
+    one); results are the same either way, graphs only remove launch overhead."""
+    return warp_device != "cpu" and os.environ.get("HELOM_CUDA_GRAPH", "1") != "0"

@@ -26,29 +26,27 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 import torch
 import warp as wp
 
+from helom.sim.actuator_hooks import (
+    PerJoint,
+    ServoActuators,
+    daisy_actuators,
+    install_substep_hook,
+    joint_type,
+    per_joint,
+)
 from helom.sim.batched import BatchedSim
 from kernels.actuator_sea import sea_substep_kernel
+
+__all__ = ["PerJoint", "StandIn", "StandInConfig", "attach_standin", "joint_type"]
 
 # HEBI's simulator gear ratios (shared/reference/hebi_daisy/NOTES.md), per Daisy joint type.
 GEAR_RATIO = {"base": 762.22, "shoulder": 1462.22, "elbow": 762.22}  # X8-9, X8-16, X8-9
 PEAK_TORQUE = {"base": 20.0, "shoulder": 38.0, "elbow": 20.0}
 MAX_SPEED = {"base": 3.142, "shoulder": 1.571, "elbow": 3.142}
-
-
-def joint_type(name: str) -> str:
-    for k in GEAR_RATIO:
-        if k in name:
-            return k
-    raise KeyError(f"standin: actuator {name!r} is not a Daisy base/shoulder/elbow joint")
-
-
-PerJoint = float | dict[str, float]
-"""One value for all selected actuators, or a value per joint type ('base', 'shoulder', 'elbow')."""
 
 
 @dataclass
@@ -87,12 +85,7 @@ class StandInConfig:
 
 
 def _per_joint(value: PerJoint, names: list[str], what: str) -> np.ndarray:
-    if isinstance(value, dict):
-        missing = {joint_type(n) for n in names} - set(value)
-        if missing:
-            raise ValueError(f"StandInConfig.{what}: no value for joint type(s) {sorted(missing)}")
-        return np.array([value[joint_type(n)] for n in names], np.float32)
-    return np.full(len(names), float(value), np.float32)
+    return per_joint(value, names, f"StandInConfig.{what}")
 
 
 class StandIn:
@@ -101,14 +94,11 @@ class StandIn:
     def __init__(self, sim: BatchedSim, cfg: StandInConfig):
         self.sim, self.cfg = sim, cfg
         mjm, nw = sim.mjm, sim.nworld
-        names = list(cfg.actuators) if cfg.actuators is not None else _daisy_actuators(mjm)
-        act = np.array([sim.name2id(mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in names])
-        for a, n in zip(act, names, strict=True):
-            if mjm.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT or mjm.actuator_biasprm[a, 1] == 0:
-                raise ValueError(f"standin: actuator {n!r} is not a position servo on a joint")
-        jnt = mjm.actuator_trnid[act, 0]
+        names = list(cfg.actuators) if cfg.actuators is not None else daisy_actuators(mjm)
+        self.actuators = ServoActuators.resolve(sim, names, "standin")
+        act = self.actuators.act_id
         self.names, self.act_id = names, act
-        self.qposadr, self.dofadr = mjm.jnt_qposadr[jnt], mjm.jnt_dofadr[jnt]
+        self.qposadr, self.dofadr = self.actuators.qposadr, self.actuators.dofadr
         n = len(names)
         h = float(mjm.opt.timestep)
         types = [joint_type(x) for x in names]
@@ -151,12 +141,7 @@ class StandIn:
             self.tau_last, self.servo_kp, self.servo_kd = z(), z(), z()
             self.ring = wp.zeros((nw, n, ring), dtype=float)
             self.ring_head = wp.zeros((nw, n), dtype=int)
-        # ctrl now carries torques in the stand-in worlds: MuJoCo's ctrlrange (the joint range, from
-        # inheritrange) must not clip them. ctrlrange is one row for all worlds, so nominal worlds of a
-        # mixed batch lose the clip of their targets to the joint range (the joint limits still hold).
-        self.ctrlrange_nominal = mjm.actuator_ctrlrange[act].copy()
-        cr = wp.to_torch(sim.m.actuator_ctrlrange)
-        cr[:, torch.as_tensor(act, device=cr.device)] = torch.tensor([-1.0e10, 1.0e10], device=cr.device)
+        self.ctrlrange_nominal = self.actuators.widen_ctrlrange(sim)
         self.t = {
             "motor_pos": wp.to_torch(self.motor_pos),
             "motor_vel": wp.to_torch(self.motor_vel),
@@ -215,23 +200,11 @@ class StandIn:
         return self.t["motor_pos"] - q
 
 
-def _daisy_actuators(mjm: mujoco.MjModel) -> list[str]:
-    out = []
-    for a in range(mjm.nu):
-        name = mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or ""
-        if any(k in name for k in GEAR_RATIO):
-            out.append(name)
-    if not out:
-        raise ValueError("standin: the model has no Daisy base/shoulder/elbow actuators")
-    return out
-
-
 def attach_standin(sim: BatchedSim, cfg: StandInConfig | None = None) -> StandIn:
     """Make `sim` (its selected worlds) the measured-robot stand-in; returns the StandIn state.
 
     Installs the SEA substep hook (first in the list, so later hooks see its torques) and invalidates
     the captured graph. The actuators switch to torque mode at the first substep."""
     standin = StandIn(sim, cfg or StandInConfig())
-    sim.substep_hooks.insert(0, standin.hook)
-    sim.invalidate_graph()
+    install_substep_hook(sim, standin.hook, standin.actuators)
     return standin

@@ -5,3 +5,4 @@ export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 python scripts/bench_sim.py --device cuda --nworld 1024 4096 16384 --out "$OUT/bench.jsonl"
 python scripts/bench_env.py --device cuda --num-envs 4096 16384 --out "$OUT/bench.jsonl"
+python scripts/bench_train.py --device cuda --num-envs 4096 16384 --iterations 20 --out "$OUT/bench.jsonl"

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# On the GPU machine (after .device/c2/recv.sh): several training runs side by side on one GPU, each
+# within a wall-time budget, each packed into one archive under $OUT (the device tool brings back at
+# most 8 files). Runs live in /tmp/runs/NAME (kept while the machine stays warm; a rerun of the same
+# NAME resumes from its newest checkpoint).
+#   MINUTES=8 bash scripts/device/runs.sh controller "--num-envs 4096 --iterations 3000 --seed 1" \
+#                                         planner "--stage planner --controller ... --seed 1"
+set -uo pipefail
+export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
+names=()
+while [ $# -ge 2 ]; do
+  name=$1 args=$2; shift 2
+  run=/tmp/runs/$name; mkdir -p "$run"
+  resume=""
+  last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
+  [ -n "$last" ] && resume="--resume $last"
+  # shellcheck disable=SC2086  # args is a word list on purpose
+  python scripts/train.py --device "${DEVICE:-cuda}" --max-minutes "${MINUTES:-8}" --save-interval "${CHUNK:-50}" \
+    --log-dir "$run" --no-progress $args $resume >>"$run/train.log" 2>&1 &
+  names+=("$name")
+done
+wait
+for name in "${names[@]}"; do
+  run=/tmp/runs/$name
+  echo "== $name"; grep -v "^\s*$" "$run/train.log" | tail -4
+  pack=/tmp/pack/$name; rm -rf "$pack"; mkdir -p "$pack/export"
+  last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
+  if [ -n "$last" ]; then
+    # The full checkpoint carries every world's simulator state (tens of MB at 4096 worlds); the light
+    # one keeps networks, optimizers, normalizers, iteration and RNG, which `--resume` accepts.
+    python - "$last" "$pack/model_light.pt" <<'PY'
+import sys, torch
+ckpt = torch.load(sys.argv[1], map_location="cpu", weights_only=False)
+ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
+torch.save(ckpt, sys.argv[2])
+PY
+    cp "${last%.pt}.json" "$pack/model.json"
+  fi
+  cp "$run"/training_curves.png "$run"/train.log "$pack/" 2>/dev/null
+  cp "$run"/export/* "$pack/export/" 2>/dev/null
+  tar -czf "$OUT/$name.tar.gz" -C /tmp/pack "$name"
+  if [ -d "$run/snapshots" ]; then  # --snapshots: every SNAP_EVERY-th iteration's policy, in its own archive
+    snaps=()
+    for d in "$run"/snapshots/it_*; do
+      it=${d##*it_}; [ $((it % ${SNAP_EVERY:-200})) -eq 0 ] && snaps+=("snapshots/it_$it")
+    done
+    [ ${#snaps[@]} -gt 0 ] && tar -czf "$OUT/${name}_snapshots.tar.gz" -C "$run" "${snaps[@]}"
+  fi
+done
+ls -la "$OUT"
