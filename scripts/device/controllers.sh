@@ -9,6 +9,10 @@ set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
 P0=assets/checkpoints/controller/policy.pt
 rm -rf /tmp/misc; mkdir -p /tmp/misc
+if [ -n "${BENCH:-}" ]; then  # alone on the GPU, before the runs (its mujoco_warp compile is theirs too)
+  nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee /tmp/misc/gpu.txt
+  python scripts/bench_sim.py --device "${DEVICE:-cuda}" --nworld 1024 4096 16384 --out /tmp/misc/bench.jsonl 2>&1 | tail -4
+fi
 (python scripts/train.py --stage planner --device "${DEVICE:-cuda}" --controller $P0 --num-envs "${SMOKE_ENVS:-512}" --iterations 4 \
    --save-interval 2 --log-dir /tmp/psmoke --no-progress >/tmp/misc/psmoke.log 2>&1 &&
  timeout 120 python scripts/eval_push.py --policy /tmp/psmoke/export --controller $P0 --episodes "${SMOKE_ENVS:-256}" \
