@@ -13,7 +13,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from helom import REPO_ROOT
+from helom import ASSETS, REPO_ROOT
+
+CONTROLLER_HYBRID = ASSETS / "checkpoints" / "controller_hybrid" / "policy.pt"
+"""Default HeLoM (hybrid) controller: actuator network on the walking legs, PD on the front legs."""
+CONTROLLER_ACNET_ALL = ASSETS / "checkpoints" / "controller_acnet_all" / "policy.pt"
+"""Default AcNet-only controller: actuator network on all 18 joints."""
 
 
 class Skip(Exception):
@@ -85,6 +90,10 @@ class Context:
     """--planner: a policy path, 'random' (an untrained network) or None (the committed checkpoint)."""
     bam_log: Path | None
     argv: list[str]
+    controller_hybrid: Path = CONTROLLER_HYBRID
+    """Table II's HeLoM (hybrid) controller policy.pt; a missing file is a "not available" column."""
+    controller_acnet_all: Path = CONTROLLER_ACNET_ALL
+    """Table II's AcNet-only controller policy.pt; a missing file is a "not available" column."""
     progress: bool = True
     started: float = field(default_factory=time.time)
 

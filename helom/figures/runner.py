@@ -17,7 +17,16 @@ from pathlib import Path
 from helom import REPO_ROOT
 from helom.figures import controller_walk, fig3, fig4, fig5, sim2real, table1, table2
 from helom.figures.checkpoints import CHECKPOINTS, CONTROLLER, RANDOM
-from helom.figures.common import Context, Sizes, Skip, rel, sizes_for, write_json
+from helom.figures.common import (
+    CONTROLLER_ACNET_ALL,
+    CONTROLLER_HYBRID,
+    Context,
+    Sizes,
+    Skip,
+    rel,
+    sizes_for,
+    write_json,
+)
 
 PARTS = {
     "table1": table1,
@@ -45,6 +54,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--seed", type=int, default=2024, help="seed of every evaluation / scenario")
     p.add_argument("--controller", type=Path, default=CONTROLLER, help="exported controller policy.pt")
+    p.add_argument(
+        "--controller-hybrid",
+        type=Path,
+        default=CONTROLLER_HYBRID,
+        help="Table II: hybrid (actuator net on the walking legs) controller policy.pt",
+    )
+    p.add_argument(
+        "--controller-acnet-all",
+        type=Path,
+        default=CONTROLLER_ACNET_ALL,
+        help="Table II: actuator-net-only controller policy.pt",
+    )
     p.add_argument("--checkpoints", type=Path, default=CHECKPOINTS, help="root of planner*/policy.pt")
     p.add_argument(
         "--planner",
@@ -117,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         seed=a.seed,
         sizes=_sizes(a, device),
         controller=a.controller.resolve(),
+        controller_hybrid=a.controller_hybrid.resolve(),
+        controller_acnet_all=a.controller_acnet_all.resolve(),
         checkpoints=a.checkpoints.resolve(),
         planner=a.planner,
         bam_log=a.bam_log,

@@ -20,7 +20,15 @@ fi
 common="--num-envs ${NUM_ENVS:-4096} --iterations 100000 --seed ${SEED:-1} --snapshots"
 tight="--env rewards.sigma_xy=0.05 --env rewards.sigma_z=0.1 --env rewards.sigma_p=0.002"
 echo "$tight" >/tmp/runs_tight_args
-SNAP_EVERY=${SNAP_EVERY:-250} bash scripts/device/runs.sh controller "$common" controller_tight "$common $tight"
+runs=()  # VARIANTS: which of the two to train (both by default)
+for v in ${VARIANTS:-default tight}; do
+  case $v in
+    default) runs+=(controller "$common") ;;
+    tight) runs+=(controller_tight "$common $tight") ;;
+    *) echo "VARIANTS: unknown variant $v (default, tight)"; exit 2 ;;
+  esac
+done
+SNAP_EVERY=${SNAP_EVERY:-250} bash scripts/device/runs.sh "${runs[@]}"
 wait
 for name in controller controller_tight; do
   [ -f /tmp/runs/$name/export/policy.pt ] || continue

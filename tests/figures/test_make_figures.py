@@ -17,6 +17,7 @@ import pytest
 import torch
 
 from helom.figures.checkpoints import CONTROLLER, UntrainedPlanner
+from helom.figures.common import CONTROLLER_ACNET_ALL, CONTROLLER_HYBRID, rel
 from helom.figures.runner import main
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
@@ -141,8 +142,17 @@ def test_controller_table2_sim2real(tmp_path):
     assert walk["checkpoints"]["controller"]["sha256"] and "--only controller" in walk["command"]
     assert parts["table2"]["status"] == "made"
     t2 = _sidecar(tmp_path, "table2")
-    assert len(t2["rows"]) == 7 and all(r["helom"].startswith("not available:") for r in t2["rows"])
-    assert all(r["pd_only_sim"]["samples"] > 0 for r in t2["rows"])
+    assert len(t2["rows"]) == 7 and "--only controller table2 sim2real" in t2["command"]
+    assert all(r[col]["samples"] > 0 for r in t2["rows"] for col in ("pd_only_sim", "pd_only_standin"))
+    assert t2["standin"]["torque_speed"] is False
+    for key, col, default in (
+        ("helom", "helom_standin", CONTROLLER_HYBRID),
+        ("acnet_only", "acnet_only_standin", CONTROLLER_ACNET_ALL),
+    ):  # the default checkpoint folders; not trained yet in this checkout
+        assert t2["controllers"][key]["path"] == rel(default)
+        if not default.is_file():
+            want = f"not available: no checkpoint at {rel(default)}"
+            assert all(r[col].startswith(want) for r in t2["rows"]), col
     assert "NOMINAL simulator" in (tmp_path / "table2.md").read_text()
     if parts["sim2real"]["status"] == "made":
         s2r = _sidecar(tmp_path, "sim2real_gap")
