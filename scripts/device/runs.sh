@@ -7,10 +7,11 @@
 #                                         planner "--stage planner --controller ... --seed 1"
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
+RUNS=${RUNS_ROOT:-/tmp/runs} PACK=${PACK_ROOT:-/tmp/pack}
 names=()
 while [ $# -ge 2 ]; do
   name=$1 args=$2; shift 2
-  run=/tmp/runs/$name; mkdir -p "$run"
+  run=$RUNS/$name; mkdir -p "$run"
   resume=""
   last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
   [ -n "$last" ] && resume="--resume $last"
@@ -21,9 +22,9 @@ while [ $# -ge 2 ]; do
 done
 wait
 for name in "${names[@]}"; do
-  run=/tmp/runs/$name
+  run=$RUNS/$name
   echo "== $name"; grep -v "^\s*$" "$run/train.log" | tail -4
-  pack=/tmp/pack/$name; rm -rf "$pack"; mkdir -p "$pack/export"
+  pack=$PACK/$name; rm -rf "$pack"; mkdir -p "$pack/export"
   last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
   if [ -n "$last" ]; then
     # The full checkpoint carries every world's simulator state (tens of MB at 4096 worlds); the light
@@ -38,7 +39,7 @@ PY
   fi
   cp "$run"/training_curves.png "$run"/train.log "$pack/" 2>/dev/null
   cp "$run"/export/* "$pack/export/" 2>/dev/null
-  tar -czf "$OUT/$name.tar.gz" -C /tmp/pack "$name"
+  tar -czf "$OUT/$name.tar.gz" -C "$PACK" "$name"
   if [ -d "$run/snapshots" ]; then  # --snapshots: every SNAP_EVERY-th iteration's policy, in its own archive
     snaps=()
     for d in "$run"/snapshots/it_*; do
