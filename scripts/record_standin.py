@@ -7,8 +7,10 @@ velocity commands redrawn every --hold seconds, front feet at their default (loc
 the paper's actuator data). One recording per world in docs/LOG_FORMAT.md's format, validated by
 helom.sim2real.recording.load_recording: t, q_cmd (the joint targets), q, qd, tau (spring torque
 on the link at the last physics substep of each control step) for the walking-leg joints, sampled
-at the control rate; meta names the nominal model assets/daisy/daisy.xml. A world that terminates
-is cut at its first reset.
+at the control rate; meta names the nominal model assets/daisy/daisy.xml. Whole-robot state too, so
+that the workflow replays the robot on a floor: base_qpos / base_qvel (free joint), q_other /
+qd_other / q_cmd_other for the joints not recorded (meta other_joints), meta floor true with the
+scene's ground friction. A world that terminates is cut at its first reset.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import torch
 
@@ -64,13 +67,34 @@ def main(argv: list[str] | None = None) -> int:
     from helom.model.daisy import JOINT_NAMES
 
     names = [j for j in JOINT_NAMES if a.all_joints or j.split("_")[0] in WALKING_LEGS]
+    others = [j for j in JOINT_NAMES if j not in names]
     cols = [JOINT_NAMES.index(j) for j in names]  # env joint order = actuator order of JOINT_NAMES
+    ocols = [JOINT_NAMES.index(j) for j in others]
     qadr = torch.as_tensor(env.joint_qposadr[cols])
     dadr = torch.as_tensor(env.joint_dofadr[cols])
+    oqadr = torch.as_tensor(env.joint_qposadr[ocols], dtype=torch.long)
+    odadr = torch.as_tensor(env.joint_dofadr[ocols], dtype=torch.long)
     sa = torch.as_tensor([standin.names.index(j) for j in names])
     sim = env.sim
+    mjm = sim.mjm
+    root = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_JOINT, "root")
+    bq, bd = int(mjm.jnt_qposadr[root]), int(mjm.jnt_dofadr[root])
+    ground = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_GEOM, "ground")
+    floor_friction = float(mjm.geom_friction[ground, 0])
+
+    def other_targets() -> torch.Tensor:
+        # the stand-in's latched targets where it drives the joint, else the PD servo's ctrl
+        cols_t = []
+        for j, c in zip(others, ocols, strict=True):
+            if j in standin.names:
+                cols_t.append(standin.t["target"][:, standin.names.index(j)])
+            else:
+                cols_t.append(sim.t.ctrl[:, c])
+        return torch.stack(cols_t, 1) if cols_t else torch.zeros(a.worlds, 0)
+
     steps = int(round(a.seconds / env.dt))
-    rows = {k: [] for k in ("q_cmd", "q", "qd", "tau", "cmd")}
+    keys = ("q_cmd", "q", "qd", "tau", "cmd", "base_qpos", "base_qvel", "q_other", "qd_other", "q_cmd_other")
+    rows = {k: [] for k in keys}
     alive = torch.ones(a.worlds, dtype=torch.bool)
     length = torch.full((a.worlds,), steps + 1)
 
@@ -80,6 +104,11 @@ def main(argv: list[str] | None = None) -> int:
         rows["qd"].append(sim.t.qvel[:, dadr].clone())
         rows["tau"].append(standin.t["tau"][:, sa].clone())
         rows["cmd"].append(env.commands.command_torch[:, :3].clone())
+        rows["base_qpos"].append(sim.t.qpos[:, bq : bq + 7].clone())
+        rows["base_qvel"].append(sim.t.qvel[:, bd : bd + 6].clone())
+        rows["q_other"].append(sim.t.qpos[:, oqadr].clone())
+        rows["qd_other"].append(sim.t.qvel[:, odadr].clone())
+        rows["q_cmd_other"].append(other_targets().clone())
 
     done = None
     for k in range(steps):
@@ -111,9 +140,15 @@ def main(argv: list[str] | None = None) -> int:
                 "policy": str(a.policy),
                 "standin": scfg.to_dict(),
                 "velocity_commands": arr["cmd"][:n, w].tolist()[:: max(1, int(round(a.hold / env.dt)))],
+                "floor": True,
+                "floor_friction": floor_friction,
+                "other_joints": others,
             },
             qd=arr["qd"][:n, w],
             tau=arr["tau"][:n, w],
+            base_qpos=arr["base_qpos"][:n, w],
+            base_qvel=arr["base_qvel"][:n, w],
+            **({k: arr[k][:n, w] for k in ("q_other", "qd_other", "q_cmd_other")} if others else {}),
         )
         rec = load_recording(path)  # the colleague's validator
         written.append(path)

@@ -7,6 +7,7 @@ validates every input first never writes a half-done output.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +19,11 @@ OPTIONAL_TJ = ("qd", "tau", "qd_cmd", "tau_ff", "servo_on")
 """Optional (T, J) signals. `servo_on` (1 = servo powered, 0 = torque off) is an extension for logs
 such as BAM's lift_and_drop, where the servo is switched off and the arm falls freely."""
 META_KEYS = ("joint_names", "model", "control_dt")
+WHOLE_ROBOT_BASE = {"base_qpos": 7, "base_qvel": 6}
+"""Optional (T, n) floating-base state of a whole-robot log (MuJoCo free-joint conventions)."""
+OPTIONAL_TK = ("q_other", "qd_other", "q_cmd_other")
+"""Optional (T, K) signals of the joints in meta `other_joints` (not fitted; whole-robot replay only)."""
+FLOOR_NAME = "ground"
 
 
 class RecordingError(ValueError):
@@ -44,7 +50,24 @@ class Recording:
     qd_cmd: np.ndarray | None = None
     tau_ff: np.ndarray | None = None
     servo_on: np.ndarray | None = None
+    base_qpos: np.ndarray | None = None
+    base_qvel: np.ndarray | None = None
+    q_other: np.ndarray | None = None
+    qd_other: np.ndarray | None = None
+    q_cmd_other: np.ndarray | None = None
+    other_joints: list[str] = field(default_factory=list)
+    robot_model_path: Path | None = None
+    """The MJCF named by meta.model; `model_path` is the scene built from it when meta.floor is true."""
     meta: dict = field(default_factory=dict)
+
+    @property
+    def whole_robot(self) -> bool:
+        """True if the floating-base state is logged: the replay restores the whole robot."""
+        return self.base_qpos is not None
+
+    @property
+    def floor(self) -> bool:
+        return bool(self.meta.get("floor", False))
 
     @property
     def name(self) -> str:
@@ -56,7 +79,8 @@ class Recording:
 
     def slice(self, i0: int, i1: int) -> Recording:
         """Samples i0..i1-1 as a new recording (same file path, for held-out tails)."""
-        kw = {k: (None if getattr(self, k) is None else getattr(self, k)[i0:i1]) for k in OPTIONAL_TJ}
+        keys = OPTIONAL_TJ + tuple(WHOLE_ROBOT_BASE) + OPTIONAL_TK
+        kw = {k: (None if getattr(self, k) is None else getattr(self, k)[i0:i1]) for k in keys}
         return Recording(
             path=self.path,
             t=self.t[i0:i1],
@@ -65,6 +89,8 @@ class Recording:
             joint_names=list(self.joint_names),
             model_path=self.model_path,
             control_dt=self.control_dt,
+            other_joints=list(self.other_joints),
+            robot_model_path=self.robot_model_path,
             meta=dict(self.meta, slice=[int(i0), int(i1)]),
             **kw,
         )
@@ -107,7 +133,59 @@ def _meta(path: Path, raw) -> dict:
     dt = meta["control_dt"]
     if isinstance(dt, bool) or not isinstance(dt, int | float) or not np.isfinite(dt) or dt <= 0:
         raise RecordingError(path, "meta.control_dt", f"{dt!r}; expected a positive number of seconds")
+    if "floor" in meta and not isinstance(meta["floor"], bool):
+        raise RecordingError(path, "meta.floor", f"{meta['floor']!r}; expected true or false")
+    mu = meta.get("floor_friction", 1.0)
+    if isinstance(mu, bool) or not isinstance(mu, int | float) or not np.isfinite(mu) or mu <= 0:
+        raise RecordingError(path, "meta.floor_friction", f"{mu!r}; expected a positive number")
+    other = meta.get("other_joints", [])
+    if not isinstance(other, list) or not all(isinstance(n, str) and n for n in other):
+        raise RecordingError(path, "meta.other_joints", "expected a list of joint names")
+    if len(set(other)) != len(other) or set(other) & set(names):
+        raise RecordingError(path, "meta.other_joints", "joint names repeat (or are also in joint_names)")
     return meta
+
+
+def floor_scene(path: Path, model_path: Path, friction: float) -> Path:
+    """The nominal MJCF plus a ground plane (as helom.model.scene.build_scene adds it: same name,
+    collision bits and friction layout), written once to a cache folder keyed by the model's content.
+    Nominal and updated models of a floor recording are then built from this scene."""
+    import hashlib
+    import tempfile
+
+    from helom.model.scene import GROUND_CONAFFINITY, GROUND_CONTYPE
+
+    key = hashlib.sha1(model_path.read_bytes() + str(model_path).encode() + repr(float(friction)).encode())
+    folder = Path(tempfile.gettempdir()) / "helom_sim2real_scenes" / key.hexdigest()[:16]
+    out = folder / f"{model_path.stem}_floor.xml"
+    if out.is_file():
+        return out
+    try:
+        spec = mujoco.MjSpec.from_file(str(model_path))
+        for attr in ("meshdir", "texturedir"):  # the scene lives elsewhere: keep asset folders
+            val = getattr(spec, attr, "") or ""
+            setattr(spec, attr, str((model_path.parent / val).resolve()))
+        floor = spec.worldbody.add_geom(name=FLOOR_NAME, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+        floor.contype, floor.conaffinity = GROUND_CONTYPE, GROUND_CONAFFINITY
+        floor.friction = [float(friction), 0.005, 0.0001]
+        spec.compile()
+        xml = spec.to_xml()
+    except Exception as e:
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise RecordingError(path, "meta.floor", f"cannot add a floor to {model_path}: {msg}") from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(xml)
+    tmp.replace(out)
+    return out
+
+
+def free_joint(model: mujoco.MjModel) -> int:
+    """Id of the model's floating-base (free) joint, -1 if none."""
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
+            return j
+    return -1
 
 
 def load_model(path: Path, model_path: Path) -> mujoco.MjModel:
@@ -169,15 +247,39 @@ def load_recording(path: str | Path) -> Recording:
             arrays[k] = _array(path, data, k, (T, J), "samples x joints")
     if "servo_on" in arrays and not np.isin(arrays["servo_on"], (0.0, 1.0)).all():
         raise RecordingError(path, "servo_on", "expected only 0 and 1")
-    model_path = (path.parent / meta["model"]).resolve()
-    model = load_model(path, model_path)
+    for k, n in WHOLE_ROBOT_BASE.items():
+        if k in data:
+            arrays[k] = _array(path, data, k, (T, n), "samples x free-joint coordinates")
+    if ("base_qpos" in arrays) != ("base_qvel" in arrays):
+        k = "base_qvel" if "base_qpos" in arrays else "base_qpos"
+        raise RecordingError(path, k, "missing; base_qpos and base_qvel come together")
+    if "base_qpos" in arrays and (np.linalg.norm(arrays["base_qpos"][:, 3:], axis=1) < 1e-6).any():
+        i = int(np.argmax(np.linalg.norm(arrays["base_qpos"][:, 3:], axis=1) < 1e-6))
+        raise RecordingError(path, "base_qpos", f"zero quaternion at sample {i}")
+    other = meta.get("other_joints", [])
+    for k in OPTIONAL_TK:
+        if k in data:
+            if not other:
+                raise RecordingError(path, k, "given, but meta.other_joints names no joints")
+            arrays[k] = _array(path, data, k, (T, len(other)), "samples x other_joints")
+    robot_path = (path.parent / meta["model"]).resolve()
+    model = load_model(path, robot_path)
     check_joints(path, model, names)
+    if other:
+        check_joints(path, model, other)
+    if "base_qpos" in arrays and free_joint(model) < 0:
+        raise RecordingError(path, "base_qpos", f"the model {robot_path} has no free joint")
+    model_path = robot_path
+    if meta.get("floor"):
+        model_path = floor_scene(path, robot_path, float(meta.get("floor_friction", 1.0)))
     return Recording(
         path=path,
         t=t,
         joint_names=list(names),
         model_path=model_path,
         control_dt=float(meta["control_dt"]),
+        other_joints=list(other),
+        robot_model_path=robot_path,
         meta=meta,
         **arrays,
     )

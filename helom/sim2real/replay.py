@@ -22,7 +22,7 @@ from helom.sim2real.nominal import (
     velocity_estimate,
     zoh_index,
 )
-from helom.sim2real.recording import Recording
+from helom.sim2real.recording import FLOOR_NAME, Recording, free_joint
 
 
 @dataclass
@@ -90,6 +90,11 @@ def replay_signals(
     or the transmission spring's when the servo sits on a rotor), comparable to a logged torque."""
     i1 = len(rec.t) if i1 is None else i1
     m = model
+    if rec.floor and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME) < 0:
+        raise ValueError(
+            f"{rec.path}: a floor recording (meta.floor) replays in a model with a geom '{FLOOR_NAME}': "
+            f"build it from the recording's model_path ({rec.model_path})"
+        )
     if rec.servo_on is not None or torque_model is not None:
         m = copy.deepcopy(model)
     d = mujoco.MjData(m)
@@ -111,6 +116,9 @@ def replay_signals(
         return arr[zoh_index(rec.t, times), j]
 
     mujoco.mj_resetData(m, d)
+    others = _joints(m, rec.other_joints) if rec.whole_robot else []
+    if rec.whole_robot:
+        _set_whole_robot(m, d, rec, i0, others)
     for j, jt in enumerate(joints):
         d.qpos[jt.qadr] = rec.q[i0, j]
         d.qvel[jt.dof] = vel[i0, j]
@@ -151,8 +159,16 @@ def replay_signals(
     step_times = t0 + h * np.arange(n_steps)
     kidx = zoh_index(rec.t, step_times)
     servo_prev = np.ones(J)
+    # joints not recorded: position servos at their logged targets, else held at the start pose
+    hold_cmd: dict[int, int] = {}
+    if rec.whole_robot:
+        fixed, hold_cmd = _hold_targets(m, d, rec, others, {jt.pos for jt in joints})
+        for a, v in fixed.items():
+            d.ctrl[a] = v
     for n in range(n_steps):
         k = kidx[n]
+        for a, c in hold_cmd.items():
+            d.ctrl[a] = rec.q_cmd_other[k, c]
         for j, jt in enumerate(joints):
             d.ctrl[jt.pos] = rec.q_cmd[k, j]
             if jt.vel >= 0:
@@ -184,6 +200,48 @@ def replay_signals(
     rel = rec.t[i0:i1] - t0
     at = lambda x: np.stack([np.interp(rel, grid, x[:, j]) for j in range(J)], axis=1)  # noqa: E731
     return {"q": at(qs), "qd": at(vs), "tau": at(taus)}
+
+
+def _set_whole_robot(m: mujoco.MjModel, d: mujoco.MjData, rec: Recording, i0: int, others) -> None:
+    """Floating base and the joints not in joint_names at sample i0 (those with no log keep the
+    model's qpos0 and rest); the recorded joints are set by the caller."""
+    fj = free_joint(m)
+    qa, da = int(m.jnt_qposadr[fj]), int(m.jnt_dofadr[fj])
+    b = rec.base_qpos[i0].copy()
+    b[3:] /= np.linalg.norm(b[3:])
+    d.qpos[qa : qa + 7] = b
+    d.qvel[da : da + 6] = rec.base_qvel[i0]
+    for k, jt in enumerate(others):
+        if rec.q_other is not None:
+            d.qpos[jt.qadr] = rec.q_other[i0, k]
+            if jt.rotor_qadr >= 0:
+                d.qpos[jt.rotor_qadr] = rec.q_other[i0, k]
+        if rec.qd_other is not None:
+            d.qvel[jt.dof] = rec.qd_other[i0, k]
+            if jt.rotor_dof >= 0:
+                d.qvel[jt.rotor_dof] = rec.qd_other[i0, k]
+
+
+def _hold_targets(m, d, rec: Recording, others, recorded: set[int]) -> tuple[dict, dict]:
+    """({position actuator: fixed target}, {position actuator: column of q_cmd_other}) for every
+    position servo of the model not on a recorded joint: its logged command if there is one, else
+    its joint's position at the start, held."""
+    out: dict[int, float] = {}
+    cmd: dict[int, int] = {}
+    for k, jt in enumerate(others):
+        if rec.q_cmd_other is not None:
+            cmd[jt.pos] = k
+        else:
+            out[jt.pos] = float(d.qpos[jt.qadr])
+    for a in range(m.nu):
+        if a in recorded or a in out or a in cmd or m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+            continue
+        jid = int(m.actuator_trnid[a, 0])
+        if int(m.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            continue
+        if find_servo(m, jid)[0] == a:
+            out[a] = float(d.qpos[int(m.jnt_qposadr[jid])])
+    return out, cmd
 
 
 def rmse(a: np.ndarray, b: np.ndarray) -> float:
