@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import warp as wp
 
-from kernels.actuator_torque_mode import in_position_mode, just_reset, latch_target, set_torque_mode, vec10
+from kernels.actuator_torque_mode import in_position_mode, just_reset, latch_target, set_torque_mode
+from kernels.math import vec10
 
 wp.set_module_options({"enable_backward": False})  # evaluated in the simulator, never differentiated
 

@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import warp as wp
 
-wp.set_module_options({"enable_backward": False})  # evaluated in the simulator, never differentiated
+from kernels.math import vec10
 
-vec10 = wp.types.vector(length=10, dtype=float)
-"""Same layout as mujoco_warp's vec10 (actuator_gainprm / actuator_biasprm element type)."""
+wp.set_module_options({"enable_backward": False})  # evaluated in the simulator, never differentiated
 
 
 @wp.func

@@ -30,10 +30,10 @@ import numpy as np
 import torch
 import warp as wp
 
+from kernels.math import vec10
+
 wp.set_module_options({"enable_backward": False})
 
-vec10 = wp.types.vector(length=10, dtype=float)
-"""Same layout as mujoco_warp's vec10 (actuator_gainprm / actuator_biasprm element type)."""
 
 DR_PARAMS: tuple[str, ...] = (
     "friction",

@@ -8,6 +8,9 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
+vec10 = wp.types.vector(length=10, dtype=float)
+"""Same layout as mujoco_warp's vec10 (actuator_gainprm / actuator_biasprm element type)."""
+
 
 @wp.func
 def quat_rotate(q: wp.quat, v: wp.vec3) -> wp.vec3:
