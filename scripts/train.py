@@ -87,8 +87,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     a = p.parse_args(argv)
     check_actuator_model_args(p, a)
-    if a.stage != "controller" and (a.standin is not None or a.actuator_net is not None):
-        p.error("--standin / --actuator-net are options of the controller stage")
+    if a.stage != "controller" and (a.standin is not None or a.actuator_net is not None or a.env):
+        p.error("--standin / --actuator-net / --env are options of the controller stage")
     return a
 
 
@@ -104,8 +104,6 @@ def main(argv: list[str] | None = None) -> None:
     log_dir = a.log_dir or Path("runs") / a.stage
     if a.resume is not None and not a.resume.is_file():
         sys.exit(f"error: --resume {a.resume}: no such checkpoint file")
-    if a.env and a.stage != "controller":
-        sys.exit("error: --env overrides ControllerEnvConfig fields: controller stage only")
     if a.distributed:
         return main_distributed(a, device, num_envs, iterations, log_dir)
     if a.stage == "controller":

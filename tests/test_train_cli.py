@@ -39,3 +39,15 @@ def test_missing_resume_checkpoint():
     r = _run("--device", "cpu", "--resume", "/nonexistent/model_1.pt", "--iterations", "0")
     assert r.returncode != 0
     assert "no such checkpoint" in r.stderr
+
+
+def test_env_override_is_a_controller_stage_option():
+    r = _run("--stage", "planner", "--device", "cpu", "--env", "rewards.sigma_xy=0.1", "--iterations", "0")
+    assert r.returncode != 0
+    assert "--env are options of the controller stage" in r.stderr
+
+
+def test_bad_env_override_names_the_field():
+    r = _run("--device", "cpu", "--env", "rewards.sigma_q=0.1", "--iterations", "0")
+    assert r.returncode != 0
+    assert "no field 'sigma_q'" in r.stderr

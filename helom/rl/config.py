@@ -258,14 +258,10 @@ def _replace_path(obj: Any, keys: list[str], value: Any, what: str, full: str) -
         raise ValueError(f"{what} override {full!r}: {keys[0]!r} is a group; set one of its fields")
     elif isinstance(old, float) and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
-    elif (
-        old is not None
-        and type(value) is not type(old)
-        and not (isinstance(old, tuple) and isinstance(value, list))
-    ):
+    elif isinstance(old, tuple) and isinstance(value, list):  # JSON has no tuples
+        value = tuple(value)
+    elif old is not None and type(value) is not type(old):
         raise ValueError(
             f"{what} override {full!r}: expected {type(old).__name__} like the default {old!r}, got {value!r}"
         )
-    if isinstance(old, tuple) and isinstance(value, list):
-        value = tuple(value)
     return dataclasses.replace(obj, **{keys[0]: value})
