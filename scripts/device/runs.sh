@@ -27,14 +27,7 @@ for name in "${names[@]}"; do
   pack=$PACK/$name; rm -rf "$pack"; mkdir -p "$pack/export"
   last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
   if [ -n "$last" ]; then
-    # The full checkpoint carries every world's simulator state (tens of MB at 4096 worlds); the light
-    # one keeps networks, optimizers, normalizers, iteration and RNG, which `--resume` accepts.
-    python - "$last" "$pack/model_light.pt" <<'PY'
-import sys, torch
-ckpt = torch.load(sys.argv[1], map_location="cpu", weights_only=False)
-ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
-torch.save(ckpt, sys.argv[2])
-PY
+    python scripts/device/light_checkpoint.py "$last" "$pack/model_light.pt"
     cp "${last%.pt}.json" "$pack/model.json"
   fi
   cp "$run"/training_curves.png "$run"/train.log "$pack/" 2>/dev/null

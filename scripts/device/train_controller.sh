@@ -13,15 +13,7 @@ python scripts/train.py --device cuda --num-envs "${NUM_ENVS:-4096}" --iteration
   2>&1 | tee -a "$RUN/train.log" | grep -v "^\s*$" | tail -40
 last=$(ls -t "$RUN"/model_*.pt | head -1)
 mkdir -p "$OUT/export"
-# The full checkpoint carries every world's simulator state and observation history (36 MB at 4096
-# worlds: over the 16 MB a file may bring back). Bring back a light one: networks, optimizers,
-# normalizers, iteration, RNG; `--resume` from it continues training but not bit-exactly.
-python - "$last" "$OUT/model_light.pt" <<'PY'
-import sys, torch
-ckpt = torch.load(sys.argv[1], map_location="cpu", weights_only=False)
-ckpt["env"], ckpt["obs_history"] = None, None
-torch.save(ckpt, sys.argv[2])
-PY
+python scripts/device/light_checkpoint.py "$last" "$OUT/model_light.pt"  # under the 16 MB return limit
 cp "${last%.pt}.json" "$OUT/model.json"
 cp "$RUN/training_curves.png" "$RUN/train.log" "$OUT/"
 cp "$RUN/export/policy.pt" "$RUN/export/policy.json" "$OUT/export/"
