@@ -63,6 +63,18 @@ def _joints(m: mujoco.MjModel, names: list[str]) -> list[_Joint]:
     return out
 
 
+def _set_joint_state(d: mujoco.MjData, jt: _Joint, q: float | None, qd: float | None) -> None:
+    """Joint position / velocity (None: left as is), mirrored on its rotor when it has one."""
+    if q is not None:
+        d.qpos[jt.qadr] = q
+        if jt.rotor_qadr >= 0:
+            d.qpos[jt.rotor_qadr] = q
+    if qd is not None:
+        d.qvel[jt.dof] = qd
+        if jt.rotor_dof >= 0:
+            d.qvel[jt.rotor_dof] = qd
+
+
 TorqueModel = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(physics step, q, qd, q_cmd in force) -> joint torques replacing the servos (actuator network)."""
 
@@ -120,11 +132,7 @@ def replay_signals(
     if rec.whole_robot:
         _set_whole_robot(m, d, rec, i0, others)
     for j, jt in enumerate(joints):
-        d.qpos[jt.qadr] = rec.q[i0, j]
-        d.qvel[jt.dof] = vel[i0, j]
-        if jt.rotor_qadr >= 0:
-            d.qpos[jt.rotor_qadr] = rec.q[i0, j]
-            d.qvel[jt.rotor_dof] = vel[i0, j]
+        _set_joint_state(d, jt, rec.q[i0, j], vel[i0, j])
     if any(jt.rotor_qadr >= 0 for jt in joints):
         # as the fitting simulator: the spring deflected by the torque the link's measured motion
         # needs, on the loaded side of the dead band
@@ -212,14 +220,12 @@ def _set_whole_robot(m: mujoco.MjModel, d: mujoco.MjData, rec: Recording, i0: in
     d.qpos[qa : qa + 7] = b
     d.qvel[da : da + 6] = rec.base_qvel[i0]
     for k, jt in enumerate(others):
-        if rec.q_other is not None:
-            d.qpos[jt.qadr] = rec.q_other[i0, k]
-            if jt.rotor_qadr >= 0:
-                d.qpos[jt.rotor_qadr] = rec.q_other[i0, k]
-        if rec.qd_other is not None:
-            d.qvel[jt.dof] = rec.qd_other[i0, k]
-            if jt.rotor_dof >= 0:
-                d.qvel[jt.rotor_dof] = rec.qd_other[i0, k]
+        _set_joint_state(
+            d,
+            jt,
+            None if rec.q_other is None else rec.q_other[i0, k],
+            None if rec.qd_other is None else rec.qd_other[i0, k],
+        )
 
 
 def _hold_targets(m, d, rec: Recording, others, recorded: set[int]) -> tuple[dict, dict]:
