@@ -17,7 +17,6 @@ SNAPSHOTS = (0, 2, 4, 5, 7)
 
 
 def make(ctx: Context) -> dict:
-    from helom.render import RenderBackendError
 
     planner, label, controller = push_policies(ctx)
     env = make_env(controller, 1, ctx.device, ctx.seed)
@@ -27,13 +26,9 @@ def make(ctx: Context) -> dict:
     mjm = env.inner.sim.mjm
     states = state_indices(rec, len(LETTERS))
     snaps = [states[i] for i in SNAPSHOTS]
-    from helom.figures.marks import render_states
+    from helom.figures.marks import render_snapshots
 
-    render_note = None
-    try:
-        frames = render_states(mjm, rec, snaps, ctx.sizes.width, ctx.sizes.height)
-    except RenderBackendError as e:
-        frames, render_note = [], f"snapshots left out: {e}"
+    frames, render_note = render_snapshots(mjm, rec, snaps, ctx.sizes.width, ctx.sizes.height)
 
     plt = pyplot()
     ncol = max(len(frames), 1)

@@ -16,8 +16,7 @@ NAME = "fig5_disturbance"
 
 
 def make(ctx: Context) -> dict:
-    from helom.figures.marks import render_states
-    from helom.render import RenderBackendError
+    from helom.figures.marks import render_snapshots
 
     eval_push = scripts_module("eval_push")
 
@@ -44,11 +43,7 @@ def make(ctx: Context) -> dict:
         names = ["(A) just before", "(A) just after", "(B) replanning", "(B) end"]
     else:
         snaps, names = [0, last // 2, last], ["start", "middle", "end"]
-    render_note = None
-    try:
-        frames = render_states(mjm, rec, snaps, ctx.sizes.width, ctx.sizes.height)
-    except RenderBackendError as e:
-        frames, render_note = [], f"snapshots left out: {e}"
+    frames, render_note = render_snapshots(mjm, rec, snaps, ctx.sizes.width, ctx.sizes.height)
 
     plt = pyplot()
     ncol = max(len(frames), 1)

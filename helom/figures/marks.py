@@ -175,3 +175,16 @@ def render_states(
             marks += foot_marks(feet, rec.contact, k)
             out.append(r.render(rec.qpos[k], cam or framing_camera(rec), marks))
     return out
+
+
+def render_snapshots(
+    mjm: mujoco.MjModel, rec: PushRecord, indices: list[int], width: int, height: int
+) -> tuple[list[np.ndarray], str | None]:
+    """`render_states`, or no frames and a note saying why when no headless GL backend is available
+    (a figure then keeps its plots and leaves the snapshot row out)."""
+    from helom.render import RenderBackendError
+
+    try:
+        return render_states(mjm, rec, indices, width, height), None
+    except RenderBackendError as e:
+        return [], f"snapshots left out: {e}"
