@@ -24,6 +24,14 @@ PY
 C=${CONTROLLER:-${pick:+$R/$pick/export/policy.pt}}
 C=${C:-assets/checkpoints/controller/policy.pt}
 echo "controller for the planners: $C"
+# The planner's CUDA graph (controller network included) first ran on a GPU here: a 2-iteration check
+# keeps a capture failure from costing the whole call (the runs then go without graphs, and say so).
+if [ -z "${HELOM_CUDA_GRAPH:-}" ] && ! timeout "${GRAPH_CHECK_S:-150}" python scripts/train.py --stage planner \
+    --device "${DEVICE:-cuda}" --controller "$C" --num-envs 256 --iterations 2 --save-interval 2 \
+    --log-dir /tmp/graph_check --no-progress >/tmp/graph_check.log 2>&1; then
+  tail -15 /tmp/graph_check.log; echo "planner CUDA graph check failed: training with HELOM_CUDA_GRAPH=0"
+  export HELOM_CUDA_GRAPH=0
+fi
 common="--stage planner --controller $C --num-envs ${NUM_ENVS:-2048} --iterations 100000 --seed ${SEED:-1}"
 runs=(planner "$common"
   planner_no_curriculum "$common --no-curriculum"
