@@ -12,7 +12,10 @@ fitted row maps one-to-one onto an updated MJCF:
 - command delay read from the command history by linear interpolation (MuJoCo `delay`,
   `interp="linear"`);
 - mode 1/2: a rotor of inertia Jm coupled to the link by a fixed tendon whose spring has stiffness
-  k outside a dead band of width w (series elasticity: w = 0; backlash: mode 2, stiff contact).
+  k outside a dead band of width w (series elasticity: w = 0; backlash: mode 2, stiff contact);
+- whole-robot recordings (load.py): the link inertia of the measured pose and the load torque the
+  rest of the robot puts on the joint (ground reaction, coupling) as data streams; benches use the
+  inertia tabulated over q and no load.
 
 The integrator is MuJoCo's semi-implicit `implicitfast` for these terms.
 """
@@ -58,6 +61,17 @@ def _table(tab: wp.array2d[float], t: int, lo: float, step: float, q: float) -> 
 
 
 @wp.func
+def _link_inertia(
+    tab: wp.array2d[float], t: int, lo: float, step: float, q: float, pose_inertia: float
+) -> float:
+    # a whole-robot recording gives the inertia at the measured pose (> 0): the table holds the other
+    # joints at a reference pose, far from a walking robot's
+    if pose_inertia > 0.0:
+        return pose_inertia
+    return _table(tab, t, lo, step, q)
+
+
+@wp.func
 def _friction_row(fmax: float, a0: float, v: float, inv_m: float, r_hat: float, b: float) -> float:
     # MuJoCo friction loss: f = clip((aref - a_unconstrained) / (A + R), -F, F), aref = -b v.
     if fmax <= 0.0:
@@ -85,6 +99,8 @@ def _step(
     cmd_vel_in: wp.array[float],
     tau_ff_in: wp.array[float],
     servo_on_in: wp.array[float],
+    inertia_in: wp.array[float],
+    tau_load_in: wp.array[float],
     q: float,
     v: float,
     qm: float,
@@ -106,8 +122,9 @@ def _step(
     tff = tau_ff_in[off + idx]
     on = servo_on_in[off + idx]
 
-    il = _table(inertia_table, t, table_lo[t], table_step[t], q) + arm
-    g = _table(torque_table, t, table_lo[t], table_step[t], q)
+    il = _link_inertia(inertia_table, t, table_lo[t], table_step[t], q, inertia_in[off + idx]) + arm
+    # the load of the rest of the robot (data, not a parameter) adds to the joint's own gravity/passive
+    g = _table(torque_table, t, table_lo[t], table_step[t], q) + tau_load_in[off + idx]
     fb = params[r, 13]
     fd = params[r, 14]
     r_hat = (1.0 - fd) / fd / (1.0 / consts[r, 2] + arm)
@@ -195,6 +212,8 @@ def diffsim_rollout_kernel(
     cmd_vel_in: wp.array[float],
     tau_ff_in: wp.array[float],
     servo_on_in: wp.array[float],
+    inertia_in: wp.array[float],
+    tau_load_in: wp.array[float],
     # Data out (row 0 is the initial state, written by the host):
     qpos_out: wp.array2d[float],
     qvel_out: wp.array2d[float],
@@ -214,8 +233,9 @@ def diffsim_rollout_kernel(
         # motion needs (link inverse dynamics), on the loaded side of the dead band
         q0 = qpos_out[0, r]
         v0 = qvel_out[0, r]
-        il0 = _table(inertia_table, t, table_lo[t], table_step[t], q0) + params[r, 6]
-        g0 = _table(torque_table, t, table_lo[t], table_step[t], q0)
+        i0 = off + wp.min(start, length - 1)
+        il0 = _link_inertia(inertia_table, t, table_lo[t], table_step[t], q0, inertia_in[i0]) + params[r, 6]
+        g0 = _table(torque_table, t, table_lo[t], table_step[t], q0) + tau_load_in[i0]
         k = params[r, 9]
         if mode == 2:
             jm0 = params[r, 8]
@@ -243,6 +263,8 @@ def diffsim_rollout_kernel(
             cmd_vel_in,
             tau_ff_in,
             servo_on_in,
+            inertia_in,
+            tau_load_in,
             qpos_out[n, r],
             qvel_out[n, r],
             rotor_qpos_out[n, r],
@@ -285,12 +307,16 @@ def rotor_from_link(q: float, tau_link: float, k: float, w: float) -> float:
 
 @dataclass
 class Stream:
-    """Commands of one joint of one recording on the physics-step grid (ZOH of the logged samples)."""
+    """Commands of one joint of one recording on the physics-step grid (ZOH of the logged samples);
+    for a whole-robot recording also the link inertia of the measured pose and the load torque from
+    the rest of the robot (load.py; interpolated). None: the table's inertia, no load."""
 
     cmd_pos: np.ndarray
     cmd_vel: np.ndarray
     tau_ff: np.ndarray
     servo_on: np.ndarray
+    inertia: np.ndarray | None = None
+    tau_load: np.ndarray | None = None
 
 
 @dataclass
@@ -324,12 +350,15 @@ class DiffSim:
         offs = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int32)
 
         def cat(attr: str) -> wp.array:
-            return wp.array(
-                np.concatenate([getattr(s, attr) for s in streams]).astype(np.float32), device=device
-            )
+            # a missing stream is zeros: inertia 0 selects the table, load 0 is none
+            cols = [
+                np.zeros(n) if getattr(s, attr) is None else getattr(s, attr)
+                for s, n in zip(streams, lens, strict=True)
+            ]
+            return wp.array(np.concatenate(cols).astype(np.float32), device=device)
 
-        self.cmd_pos, self.cmd_vel, self.tau_ff, self.servo_on = (
-            cat(a) for a in ("cmd_pos", "cmd_vel", "tau_ff", "servo_on")
+        self.cmd_pos, self.cmd_vel, self.tau_ff, self.servo_on, self.inertia, self.tau_load = (
+            cat(a) for a in ("cmd_pos", "cmd_vel", "tau_ff", "servo_on", "inertia", "tau_load")
         )
         ia = lambda x: wp.array(np.asarray(x, np.int32), dtype=wp.int32, device=device)  # noqa: E731
         self.row_offset = ia([offs[r.stream] for r in rows])
@@ -399,6 +428,8 @@ class DiffSim:
                 self.cmd_vel,
                 self.tau_ff,
                 self.servo_on,
+                self.inertia,
+                self.tau_load,
             ],
             outputs=[self.q, self.v, self.qm, self.vm],
             device=self.device,

@@ -16,6 +16,7 @@ import numpy as np
 
 from helom.sim2real import diffsim as ds
 from helom.sim2real.effects import LIBRARY, Scales, apply_row, backlash_stiffness, nominal_row, param_gradient
+from helom.sim2real.load import JointLoad, joint_load
 from helom.sim2real.nominal import ModelNominal, extract, local_quadratic, zoh_index
 from helom.sim2real.recording import Recording
 
@@ -31,6 +32,7 @@ class RecData:
     acc: np.ndarray
     streams: list[int]  # stream index per joint
     tables: list[int]  # table index per joint
+    load: JointLoad | None = None  # whole-robot logs with tau: the rest of the robot's load
 
 
 @dataclass
@@ -41,14 +43,16 @@ class Segment:
 
 
 class Dataset:
-    """Recordings on the physics-step grid: command streams, tables, velocity estimates."""
+    """Recordings on the physics-step grid: command streams, tables, velocity estimates, and for
+    whole-robot logs with tau the load from the rest of the robot (load.py)."""
 
     def __init__(self, recs: list[Recording]):
         self.recs: list[RecData] = []
         self.streams: list[ds.Stream] = []
         self.tables: list[tuple[np.ndarray, np.ndarray, float, float]] = []
         self.joint_nominals = []  # per table
-        models: dict[str, tuple[ModelNominal, list[int]]] = {}
+        self.notes: list[str] = []
+        models: dict[str, tuple[mujoco.MjModel, ModelNominal, list[int]]] = {}
         for rec in recs:
             key = str(rec.model_path)
             if key not in models:
@@ -59,16 +63,26 @@ class Dataset:
                     ids.append(len(self.tables))
                     self.tables.append((jn.inertia_table, jn.torque_table, jn.table_lo, jn.table_step))
                     self.joint_nominals.append(jn)
-                models[key] = (nomm, ids)
-            nomm, ids = models[key]
+                models[key] = (m, nomm, ids)
+            m, nomm, ids = models[key]
+            load = joint_load(m, rec, nomm) if rec.measured_load else None
+            if rec.whole_robot and load is None:
+                self.notes.append(
+                    f"{rec.name}: whole-robot log without tau: fitted per joint without the load of the "
+                    "ground and the rest of the robot"
+                )
             h = nomm.timestep
             n = int(np.ceil((rec.t[-1] - rec.t[0]) / h)) + 2
-            k = zoh_index(rec.t, rec.t[0] + h * np.arange(n))
+            grid = rec.t[0] + h * np.arange(n)
+            k = zoh_index(rec.t, grid)
             sids = []
             for j in range(rec.n_joints):
 
                 def col(a, default, k=k, j=j, n=n):
                     return a[k, j] if a is not None else np.full(n, default)
+
+                def lerp(attr, j=j, grid=grid, t=rec.t, load=load):  # continuous, not a held command
+                    return None if load is None else np.interp(grid, t, getattr(load, attr)[:, j])
 
                 self.streams.append(
                     ds.Stream(
@@ -76,13 +90,17 @@ class Dataset:
                         cmd_vel=col(rec.qd_cmd, 0.0),
                         tau_ff=col(rec.tau_ff, 0.0),
                         servo_on=col(rec.servo_on, 1.0),
+                        inertia=lerp("inertia"),
+                        tau_load=lerp("tau_load"),
                     )
                 )
                 sids.append(len(self.streams) - 1)
             vel, acc = local_quadratic(rec.t, rec.q)
             if rec.qd is not None:
                 vel = rec.qd
-            self.recs.append(RecData(rec, nomm, vel, acc, sids, ids))
+            if load is not None:
+                acc = load.acc  # the acceleration the load was computed with (a rotor's start)
+            self.recs.append(RecData(rec, nomm, vel, acc, sids, ids, load))
         hs = {r.nominal.timestep for r in self.recs}
         if len(hs) != 1:
             raise ValueError(f"recordings' models have different timesteps {sorted(hs)}; use one")
@@ -105,7 +123,7 @@ class Dataset:
                     - nom.kvp * rd.vel[:, j]
                 )
                 vs.append(rd.vel[:, j])
-                inert.append(np.mean(nom.inertia(r.q[:, j])))
+                inert.append(np.mean(rd.load.inertia[:, j] if rd.load else nom.inertia(r.q[:, j])))
                 kps.append(nom.kp)
                 kds.append(nom.kvp + nom.kvv)
                 dts.append(r.control_dt)

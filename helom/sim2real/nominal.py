@@ -3,8 +3,9 @@
 The differentiable simulator (diffsim.py) treats each recorded joint as one degree of freedom with
 the model's inertia and gravity/passive torque tabulated over the joint's position, the other joints
 held at a reference pose. For the pendulum and single-actuator benches this is the model itself;
-for a multi-joint robot it neglects inertial coupling (the MuJoCo replay, which scores every
-model, does not).
+for a multi-joint robot it neglects inertial coupling and contacts (the MuJoCo replay, which scores
+every model, does not): whole-robot logs with a measured drive torque add them as a load stream
+(load.py).
 """
 
 from __future__ import annotations
@@ -169,18 +170,24 @@ def velocity_estimate(
 
 def local_quadratic(t: np.ndarray, q: np.ndarray, half: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """(velocity, acceleration) of a local quadratic least-squares fit at every sample."""
+    return local_poly(t, q, half)[1:]
+
+
+def local_poly(t: np.ndarray, x: np.ndarray, half: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(value, first, second derivative) of a local quadratic least-squares fit of each column of
+    `x` over 2 * half + 1 samples around every sample (clipped at the ends)."""
     T = len(t)
     idx = np.arange(T)[:, None] + np.arange(-half, half + 1)[None, :]
     idx = np.clip(idx, 0, T - 1)
     dt = t[idx] - t[:, None]  # (T, W)
     A = np.stack([np.ones_like(dt), dt, dt * dt], axis=2)  # (T, W, 3)
     AtA = np.einsum("twi,twj->tij", A, A) + 1e-12 * np.eye(3)
-    vel, acc = np.empty_like(q), np.empty_like(q)
-    for j in range(q.shape[1]):
-        Aty = np.einsum("twi,tw->ti", A, q[idx, j])
+    val, d1, d2 = np.empty_like(x), np.empty_like(x), np.empty_like(x)
+    for j in range(x.shape[1]):
+        Aty = np.einsum("twi,tw->ti", A, x[idx, j])
         c = np.linalg.solve(AtA, Aty[..., None])[:, :, 0]
-        vel[:, j], acc[:, j] = c[:, 1], 2 * c[:, 2]
-    return vel, acc
+        val[:, j], d1[:, j], d2[:, j] = c[:, 0], c[:, 1], 2 * c[:, 2]
+    return val, d1, d2
 
 
 def zoh_index(t: np.ndarray, times: np.ndarray) -> np.ndarray:

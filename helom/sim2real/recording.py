@@ -66,6 +66,12 @@ class Recording:
         return self.base_qpos is not None
 
     @property
+    def measured_load(self) -> bool:
+        """True if the load the rest of the robot puts on each recorded joint follows from the log:
+        a whole-robot log with the drive torque `tau` (helom/sim2real/load.py)."""
+        return self.whole_robot and self.tau is not None
+
+    @property
     def floor(self) -> bool:
         return bool(self.meta.get("floor", False))
 

@@ -38,7 +38,8 @@ class _Joint:
     deadband: float
 
 
-def _joints(m: mujoco.MjModel, names: list[str]) -> list[_Joint]:
+def servo_joints(m: mujoco.MjModel, names: list[str]) -> list[_Joint]:
+    """Addresses, servo actuators and transmission (rotor, spring) of the named joints."""
     out = []
     for n in names:
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
@@ -111,7 +112,7 @@ def replay_signals(
         m = copy.deepcopy(model)
     d = mujoco.MjData(m)
     h = m.opt.timestep
-    joints = _joints(m, rec.joint_names)
+    joints = servo_joints(m, rec.joint_names)
     t0 = rec.t[i0]
     n_steps = int(np.ceil((rec.t[i1 - 1] - t0) / h - 1e-9)) + 1
     vel = velocity_estimate(rec.t, rec.q, rec.qd)
@@ -128,14 +129,12 @@ def replay_signals(
         return arr[zoh_index(rec.t, times), j]
 
     mujoco.mj_resetData(m, d)
-    others = _joints(m, rec.other_joints) if rec.whole_robot else []
-    if rec.whole_robot:
-        _set_whole_robot(m, d, rec, i0, others)
-    for j, jt in enumerate(joints):
-        _set_joint_state(d, jt, rec.q[i0, j], vel[i0, j])
+    others = servo_joints(m, rec.other_joints) if rec.whole_robot else []
+    set_measured_state(m, d, rec, i0, vel, joints, others)
     if any(jt.rotor_qadr >= 0 for jt in joints):
         # as the fitting simulator: the spring deflected by the torque the link's measured motion
-        # needs, on the loaded side of the dead band
+        # needs (measured, where the ground and the rest of the robot also load it), on the loaded
+        # side of the dead band
         acc = local_quadratic(rec.t[max(i0 - 4, 0) : i0 + 5], rec.q[max(i0 - 4, 0) : i0 + 5])[1]
         a0 = acc[min(i0, 4)]
         mujoco.mj_forward(m, d)
@@ -143,7 +142,11 @@ def replay_signals(
         mujoco.mj_fullM(m, d, M)
         for j, jt in enumerate(joints):
             if jt.rotor_qadr >= 0:
-                tau = M[jt.dof, jt.dof] * a0[j] - (d.qfrc_passive[jt.dof] - d.qfrc_bias[jt.dof])
+                tau = (
+                    rec.tau[i0, j]
+                    if rec.measured_load
+                    else M[jt.dof, jt.dof] * a0[j] - (d.qfrc_passive[jt.dof] - d.qfrc_bias[jt.dof])
+                )
                 d.qpos[jt.rotor_qadr] = rotor_from_link(rec.q[i0, j], tau, jt.spring_k, jt.deadband)
     for j, jt in enumerate(joints):
         for a, arr in ((jt.pos, rec.q_cmd), (jt.vel, rec.qd_cmd)):
@@ -208,6 +211,17 @@ def replay_signals(
     rel = rec.t[i0:i1] - t0
     at = lambda x: np.stack([np.interp(rel, grid, x[:, j]) for j in range(J)], axis=1)  # noqa: E731
     return {"q": at(qs), "qd": at(vs), "tau": at(taus)}
+
+
+def set_measured_state(
+    m: mujoco.MjModel, d: mujoco.MjData, rec: Recording, i: int, vel: np.ndarray, joints, others
+) -> None:
+    """Sample i's measured state: floating base and other joints (whole-robot logs), then the
+    recorded joints at q[i] and velocity `vel[i]`."""
+    if rec.whole_robot:
+        _set_whole_robot(m, d, rec, i, others)
+    for j, jt in enumerate(joints):
+        _set_joint_state(d, jt, rec.q[i, j], vel[i, j])
 
 
 def _set_whole_robot(m: mujoco.MjModel, d: mujoco.MjData, rec: Recording, i0: int, others) -> None:

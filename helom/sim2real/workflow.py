@@ -2,7 +2,8 @@
 
 - replay: plain MuJoCo, nominal model, recorded commands, from the first measured state;
 - find: residual per joint and signal, by regime (regimes.py) and worst time windows;
-- name: fit every library effect (fit.py) on training segments, score each on validation segments
+- name: fit every library effect (fit.py) on training segments (whole-robot logs with tau: each
+  joint under the measured load of the rest of the robot, load.py), score each on validation segments
   (alternate segments of the training data), greedy forward selection with a complexity penalty
   and a significance test (relative improvement >= rel_min and a one-sided paired t-test on
   per-segment log error ratios, p <= alpha); nothing is named on data the nominal model explains;
@@ -183,6 +184,8 @@ def run_workflow(
 
     # -- name -----------------------------------------------------------------------------------
     data = Dataset(train)
+    for note in data.notes:
+        log(note)
     scales = data.scales(list(range(len(train))))
     seg_len = opts.segment or _auto_segment(scales)
     fit_s, val_s = _segments_split(data, seg_len)
@@ -295,7 +298,7 @@ def run_workflow(
                         swaps.append((tuple(f if x == old else x for x in current), rest))
                         added.append(f"{f} for {old}")
             res_s = fit(pf, swaps, scales, iters=opts.iters, lr=opts.lr)
-            ent_s, seg_s, val_s = score(res_s, seg_cur, rnd, "swap", added)
+            ent_s, seg_s, val_sw = score(res_s, seg_cur, rnd, "swap", added)
             candidates_report += ent_s
             ks = min(range(len(ent_s)), key=lambda k: ent_s[k]["val_score"])
             if ent_s[ks]["val_score"] >= cur_score:
@@ -306,7 +309,7 @@ def run_workflow(
             log(f"round {rnd}: {ent_s[ks]['added']} (val rmse {ent_s[ks]['val_rmse']:.4g})")
             rounds.append({"round": rnd, "swap": ent_s[ks]["added"]})
             current, cur_cfg, seg_cur = res_s[ks].effects, res_s[ks].config, seg_s[ks]
-            cur_val, cur_score = float(val_s[ks]), ent_s[ks]["val_score"]
+            cur_val, cur_score = float(val_sw[ks]), ent_s[ks]["val_score"]
             cur_long = ent_s[ks]["train_long_rmse"] ** 2
             if len(current) < 2:
                 break
@@ -319,7 +322,7 @@ def run_workflow(
 
     # -- add --------------------------------------------------------------------------------------
     out_dir.mkdir(parents=True, exist_ok=True)
-    written, notes = {}, []
+    written, notes = {}, list(data.notes)
     if named:
         for p in sorted({r.model_path for r in recs + (test_recs or [])}):
             path, nts = write_updated_model(
@@ -365,6 +368,7 @@ def run_workflow(
             "tried_effects": list(current),
             "segments_fit": len(fit_s),
             "segments_val": len(val_s),
+            "load_stream_recordings": sum(rd.load is not None for rd in data.recs),
             "segment_length": seg_len,
             "train_long_rmse_nominal": float(np.sqrt(long_mse({}))),
             "train_long_rmse_final": float(np.sqrt(cur_long)),

@@ -7,18 +7,13 @@ import json
 import mujoco
 import numpy as np
 import pytest
+from s2r_walk import OTHER, make_walk_log
 
 from helom import DAISY_XML
-from helom.model.daisy import JOINT_NAMES
-from helom.model.scene import SceneConfig, build_scene
-from helom.sim2real.recording import RecordingError, load_recording, save_recording
+from helom.sim2real.recording import RecordingError, load_recording
 from helom.sim2real.replay import replay_signals, rmse
 
-WALKING = [j for j in JOINT_NAMES if j.split("_")[0] in ("L3", "L4", "L5", "L6")]
-OTHER = [j for j in JOINT_NAMES if j not in WALKING]
-DT = 0.02  # control period; 50 Hz samples
 SECONDS = 1.5
-SETTLE = 0.3
 # measured (MuJoCo 4.0.1): whole-robot replay RMSE 5e-9 rad, old path 0.095 rad. Bound: 1e-3 rad,
 # which fails for a base start 1 cm off (5.5e-3), the base velocity not restored (3.1e-3), or the
 # front legs' servos held at their start pose instead of their logged targets (9.6e-3)
@@ -27,60 +22,7 @@ RATIO_MIN = 5.0
 
 
 def _make_log(tmp_path):
-    """Nominal Daisy + floor (build_scene), position servos tracking sinusoids on the 12 walking
-    joints, front legs held at home; logged at 50 Hz after each control step."""
-    m = build_scene(SceneConfig(with_object=False))
-    d = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home"))
-    home = d.ctrl.copy()
-    sub = int(round(DT / m.opt.timestep))
-    act = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a): a for a in range(m.nu)}
-    jnt = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES}
-    # actuators are named after their joints or carry the joint as transmission: map by joint
-    a_of = {n: next(a for a in act.values() if m.actuator_trnid[a, 0] == jnt[n]) for n in JOINT_NAMES}
-    qa = {n: int(m.jnt_qposadr[jnt[n]]) for n in JOINT_NAMES}
-    da = {n: int(m.jnt_dofadr[jnt[n]]) for n in JOINT_NAMES}
-    for _ in range(int(round(SETTLE / m.opt.timestep))):
-        mujoco.mj_step(m, d)
-    n = int(round(SECONDS / DT))
-    rows = {
-        k: [] for k in ("q_cmd", "q", "qd", "base_qpos", "base_qvel", "q_other", "qd_other", "q_cmd_other")
-    }
-    for k in range(n):
-        tk = k * DT
-        cmd = home.copy()
-        for i, j in enumerate(WALKING):
-            leg = int(j[1])
-            amp = 0.25 if j.endswith("J2_shoulder") else 0.15
-            cmd[a_of[j]] += amp * np.sin(2 * np.pi * 1.5 * tk + 0.9 * leg + 0.4 * i) * min(1.0, tk / 0.2)
-        rows["q_cmd"].append([cmd[a_of[j]] for j in WALKING])
-        rows["q_cmd_other"].append([cmd[a_of[j]] for j in OTHER])
-        rows["q"].append([d.qpos[qa[j]] for j in WALKING])
-        rows["qd"].append([d.qvel[da[j]] for j in WALKING])
-        rows["q_other"].append([d.qpos[qa[j]] for j in OTHER])
-        rows["qd_other"].append([d.qvel[da[j]] for j in OTHER])
-        rows["base_qpos"].append(d.qpos[:7].copy())
-        rows["base_qvel"].append(d.qvel[:6].copy())
-        d.ctrl[:] = cmd
-        for _ in range(sub):
-            mujoco.mj_step(m, d)
-    arr = {k: np.asarray(v, np.float64) for k, v in rows.items()}
-    t = DT * np.arange(n)
-    whole = save_recording(
-        tmp_path / "whole.npz",
-        t,
-        arr["q_cmd"],
-        arr["q"],
-        WALKING,
-        DAISY_XML,
-        DT,
-        extra_meta={"floor": True, "floor_friction": 1.0, "other_joints": OTHER},
-        **{k: arr[k] for k in ("qd", "base_qpos", "base_qvel", "q_other", "qd_other", "q_cmd_other")},
-    )
-    old = save_recording(
-        tmp_path / "old.npz", t, arr["q_cmd"], arr["q"], WALKING, DAISY_XML, DT, qd=arr["qd"]
-    )
-    return whole, old, arr
+    return make_walk_log(tmp_path, SECONDS)
 
 
 @pytest.fixture(scope="module")
