@@ -25,12 +25,15 @@ import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from helom import ASSETS
 from helom.objects.params import ObjectRanges
+
+if TYPE_CHECKING:
+    import trimesh
 
 GENERATOR_VERSION = 1
 IRREGULAR_KINDS = ("L", "T", "star", "taper")
@@ -104,9 +107,13 @@ class IrregularObject:
         return np.asarray(self.manifest["bbox_size"])
 
     def pieces(self) -> list[trimesh.Trimesh]:
+        import trimesh
+
         return [trimesh.load(p, force="mesh", process=False) for p in self.piece_paths]
 
     def source_mesh(self) -> trimesh.Trimesh:
+        import trimesh
+
         return trimesh.load(self.source_path, force="mesh", process=False)
 
 
@@ -117,6 +124,8 @@ def extrude_star_polygon(
 
     The top face is the footprint scaled by `top_scale` about `center` (1 = straight prism).
     """
+    import trimesh  # lazily: training on primitives (the GPU machine) runs without it
+
     poly = np.asarray(poly, dtype=np.float64)
     n = len(poly)
     c = poly.mean(0) if center is None else np.asarray(center, dtype=np.float64)
@@ -179,6 +188,7 @@ def make_irregular_mesh(kind: str, seed: int, size: tuple[float, float, float]) 
 def decompose(mesh: trimesh.Trimesh, settings: CoacdSettings, seed: int = 0) -> list[trimesh.Trimesh]:
     """Convex pieces of `mesh` by coacd (each piece is returned as its convex hull)."""
     import coacd
+    import trimesh
 
     coacd.set_log_level("error")
     parts = coacd.run_coacd(
