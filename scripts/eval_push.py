@@ -164,7 +164,15 @@ def run_episodes(
     env = PlannerEnv(cfg, controller)
     dev = env.device
     disturbed_t = wp.to_torch(env.disturbed)
-    outcomes, times, disturbed = [], [], []
+    qpos_t, adr = wp.to_torch(env.inner.sim.d.qpos), env.object_qposadr
+
+    def goal_error() -> tuple[torch.Tensor, torch.Tensor]:
+        # How far a failing method got: the object's distance and |yaw error| to its target.
+        dist = torch.linalg.vector_norm(qpos_t[:, adr : adr + 2] - env.target_t[:, :2], dim=1)
+        dyaw = torch.remainder(env.object_yaw() - env.target_t[:, 2] + math.pi, 2 * math.pi) - math.pi
+        return dist, dyaw.abs()
+
+    outcomes, times, disturbed, dist0s, dists, yaws = [], [], [], [], [], []
     remaining, rnd, t0 = episodes, 0, time.perf_counter()
     while remaining > 0:
         n = min(n_env, remaining)
@@ -174,9 +182,12 @@ def run_episodes(
         outcome = torch.full((n_env,), -1, dtype=torch.int32, device=dev)
         t_done = torch.full((n_env,), float("nan"), device=dev)
         was_disturbed = torch.zeros(n_env, dtype=torch.bool, device=dev)
+        dist0, _ = goal_error()
+        dist, yaw_err = dist0.clone(), torch.zeros_like(dist0)
         for step in range(env.max_episode_length + 1):
             with torch.inference_mode():
                 actions = planner.module(obs["policy"], obs["policy"][:, None])
+            last_dist, last_yaw = goal_error()  # the state an episode ends in (the step below resets it)
             obs, _, done, _ = env.step(actions)
             if disturb:
                 env.disturb_midway(
@@ -190,12 +201,17 @@ def run_episodes(
             outcome = torch.where(new, env.last_outcome_t.to(torch.int32), outcome)
             t_done = torch.where(new, env.last_time_t, t_done)
             was_disturbed = torch.where(new, disturbed_t.bool(), was_disturbed)
+            dist = torch.where(new, last_dist, dist)
+            yaw_err = torch.where(new, last_yaw, yaw_err)
             recorded |= done
             if (step + 1) % 50 == 0 and bool(recorded[:n].all()):
                 break
         outcomes.append(outcome[:n].cpu())
         times.append(t_done[:n].cpu())
         disturbed.append(was_disturbed[:n].cpu())
+        dist0s.append(dist0[:n].cpu())
+        dists.append(dist[:n].cpu())
+        yaws.append(yaw_err[:n].cpu())
         remaining -= n
         rnd += 1
     outcome = torch.cat(outcomes)
@@ -208,16 +224,27 @@ def run_episodes(
         "outcomes": {name: int((outcome == code).sum()) for code, name in enumerate(OUTCOME_NAMES)},
         "seconds": round(time.perf_counter() - t0, 1),
     }
+    d0, d1, y1 = torch.cat(dist0s), torch.cat(dists), torch.cat(yaws)
+    res["goal_error"] = {  # at the end of each episode (one control step before the reset)
+        "start_distance_m_median": float(d0.median()),
+        "final_distance_m_median": float(d1.median()),
+        "final_distance_over_start_median": float((d1 / d0.clamp_min(1e-6)).median()),
+        "final_yaw_error_deg_median": math.degrees(float(y1.median())),
+        "closer_than_start_pct": 100.0 * float((d1 < d0).float().mean()),
+    }
     if disturb:
         d = torch.cat(disturbed)
         res["disturbed"] = int(d.sum())
         res["success_rate_disturbed"] = 100.0 * float(ok[d].float().mean()) if bool(d.any()) else None
     if int((outcome < 0).sum()):
         res["unfinished"] = int((outcome < 0).sum())
+    ge = res["goal_error"]
     print(
         f"  {label:40s} success {res['success_rate']:5.1f} %  avg time "
         f"{'-' if res['avg_time_s'] is None else format(res['avg_time_s'], '.2f')} s  {res['outcomes']}"
-        f"  ({res['seconds']} s)",
+        f"  ({res['seconds']} s)\n  {'':40s} median distance to target "
+        f"{ge['start_distance_m_median']:.2f} -> {ge['final_distance_m_median']:.2f} m, "
+        f"|yaw error| at the end {ge['final_yaw_error_deg_median']:.0f} deg",
         flush=True,
     )
     return res

@@ -68,17 +68,32 @@ def make(ctx: Context) -> dict:
         size_note,
         f"Simulation (mujoco_warp, device {ctx.device}), evaluation seed {ctx.seed}, every method on the "
         f"same episodes; success: object within 0.05 m and 5 deg of the target before {seconds:g} s; "
-        "average time over the successful episodes. Ours beside the paper's value (paper: Isaac Gym).",
+        "average time over the successful episodes. Ours beside the paper's value (paper: Isaac Gym). "
+        "Distance: median over the episodes of the object's distance to its target at the start and at "
+        "the end of the episode (ours only; not in the paper).",
         f'"{NOT_TRAINED}": no checkpoint of that method exists in this checkout (reason in table1.json).',
     ]
-    header = ["Method", "Success rate (%)", "paper", "Average time (s)", "paper"]
+    # Beyond the paper: where the objects end up (median over episodes), so a method that rarely
+    # succeeds still shows how far it pushed.
+    header = [
+        "Method",
+        "Success rate (%)",
+        "paper",
+        "Average time (s)",
+        "paper",
+        "Distance to target (m), start -> end",
+    ]
     body = []
     for r in rows.values():
         if r["status"] == NOT_TRAINED:
-            sr = t = NOT_TRAINED
+            sr = t = dist = NOT_TRAINED
         else:
             sr, t = _fmt(r["success_rate"], 1), _fmt(r["avg_time_s"], 2)
-        body.append([r["method"], sr, f"{r['paper_success_rate']:.1f}", t, f"{r['paper_avg_time_s']:.2f}"])
+            ge = r["goal_error"]
+            dist = f"{ge['start_distance_m_median']:.2f} -> {ge['final_distance_m_median']:.2f}"
+        body.append(
+            [r["method"], sr, f"{r['paper_success_rate']:.1f}", t, f"{r['paper_avg_time_s']:.2f}", dist]
+        )
 
     out = ctx.out
     md = write_text(

@@ -65,7 +65,7 @@ def test_table1_not_trained_without_checkpoints(tmp_path, empty_root):
         assert "success_rate" not in row and "avg_time_s" not in row
     helom = next(line for line in md.splitlines() if line.startswith("| HeLoM |"))
     cells = [c.strip() for c in helom.strip("|").split("|")]
-    assert cells == ["HeLoM", "not trained", "95.6", "not trained", "12.50"]
+    assert cells == ["HeLoM", "not trained", "95.6", "not trained", "12.50", "not trained"]
     assert "16 episodes per method" in md and "not trained" in tex and "\\toprule" in tex
 
 
@@ -83,6 +83,9 @@ def test_table1_measures_a_checkpoint(tmp_path):
     rows = _sidecar(out, "table1")["rows"]
     assert rows["helom"]["status"] == "measured" and rows["helom"]["episodes"] == 2
     assert math.isfinite(rows["helom"]["success_rate"])
+    ge = rows["helom"]["goal_error"]
+    assert ge["start_distance_m_median"] > 0.05, ge  # targets are drawn beyond the success band
+    assert math.isfinite(ge["final_distance_m_median"]) and 0 <= ge["closer_than_start_pct"] <= 100, ge
     assert all(rows[k]["status"] == "not trained" for k in rows if k != "helom")
     assert _sidecar(out, "table1")["checkpoints"]["planner_helom"]["sha256"]
     helom = next(
