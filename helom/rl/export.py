@@ -107,18 +107,22 @@ def export_torchscript(policy: ExportedPolicy, path: str | Path) -> Path:
     return path
 
 
-def export_onnx(policy: ExportedPolicy, path: str | Path) -> Path | None:
-    """ONNX export (inputs "obs", "history"; output "actions"); None with a warning when torch.onnx cannot run
-    here (it needs the `onnx` package, which is not a dependency of this project)."""
+def export_onnx(
+    policy: torch.nn.Module, path: str | Path, example: tuple[torch.Tensor, torch.Tensor] | None = None
+) -> Path | None:
+    """ONNX export (inputs "obs", "history"; output "actions") of an ExportedPolicy, or of a loaded
+    TorchScript policy given `example` inputs; None with a warning when torch.onnx cannot run here (it
+    needs the `onnx` package: the `dev` extra installs it)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
+            warnings.filterwarnings("ignore", message="no signature found")  # TorchScript input: expected
             torch.onnx.export(
                 policy,
-                _dummy_inputs(policy),
+                example if example is not None else _dummy_inputs(policy),
                 str(tmp),
                 input_names=["obs", "history"],
                 output_names=["actions"],
