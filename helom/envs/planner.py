@@ -72,6 +72,7 @@ import dataclasses
 import json
 import math
 import tempfile
+import warnings
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -1038,9 +1039,21 @@ class PlannerEnv:
                 return
             graph = self._graphs.get(name)
             if graph is None:
-                fn()  # compiles every kernel before the capture
-                with wp.ScopedCapture() as capture:
-                    fn()
+                fn()  # compiles every kernel first; it is also this step's work (a capture only records)
+                try:
+                    with wp.ScopedCapture() as capture:
+                        fn()
+                except Exception as e:  # noqa: BLE001 - a failed capture must not cost a GPU run: go eager
+                    self._use_graph = False
+                    self._graphs.clear()
+                    warnings.warn(
+                        f"PlannerEnv: CUDA graph capture of the {name!r} step failed "
+                        f"({type(e).__name__}: {e}); running without CUDA graphs "
+                        "(slower; HELOM_CUDA_GRAPH=0 skips the attempt)",
+                        RuntimeWarning,
+                        stacklevel=3,
+                    )
+                    return
                 self._graphs[name] = capture.graph
             else:
                 wp.capture_launch(graph)

@@ -24,21 +24,8 @@ PY
 C=${CONTROLLER:-${pick:+$R/$pick/export/policy.pt}}
 C=${C:-assets/checkpoints/controller/policy.pt}
 echo "controller for the planners: $C"
-# The planner's CUDA graph (controller network included) has not yet run on a GPU: a 2-iteration check
-# keeps a capture failure from costing the whole call (the runs then go without graphs, and say so).
-# A cold machine compiles mujoco_warp and the task kernels first (over 120 s on an H100 on 2026-12-13),
-# which the runs then reuse from Warp's kernel cache; a check cut by its timeout proves nothing.
-if [ -z "${HELOM_CUDA_GRAPH:-}" ]; then
-  timeout "${GRAPH_CHECK_S:-300}" python scripts/train.py --stage planner --device "${DEVICE:-cuda}" --controller "$C" \
-    --num-envs 256 --iterations 2 --save-interval 2 --log-dir /tmp/graph_check --no-progress >/tmp/graph_check.log 2>&1
-  rc=$?
-  if [ $rc -eq 124 ]; then
-    echo "planner CUDA graph check: no answer in ${GRAPH_CHECK_S:-300} s; training with HELOM_CUDA_GRAPH=0"
-  elif [ $rc -ne 0 ]; then
-    tail -15 /tmp/graph_check.log; echo "planner CUDA graph check failed (rc $rc): training with HELOM_CUDA_GRAPH=0"
-  fi
-  [ $rc -eq 0 ] && echo "planner CUDA graph check passed" || export HELOM_CUDA_GRAPH=0
-fi
+# The planner's CUDA graph: PlannerEnv falls back to eager steps with a RuntimeWarning if its capture
+# fails (grep the train.logs for "capture"), so no separate check spends the call's time on it.
 common="--stage planner --controller $C --num-envs ${NUM_ENVS:-2048} --iterations 100000 --seed ${SEED:-1}"
 runs=(planner "$common"
   planner_no_curriculum "$common --no-curriculum"

@@ -10,12 +10,14 @@ import argparse
 import dataclasses
 import json
 import math
+import warnings
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 import torch
+import warp as wp
 
 from helom import ASSETS
 from helom.envs.controller import ControllerEnv, ControllerEnvConfig
@@ -64,7 +66,8 @@ def controller_dir(tmp_path_factory) -> Path:
     est = DreamWaQEstimator(est_cfg, cenv.obs_dims["policy"])
     ac = ActorCritic(model, cenv.obs_dims, cenv.num_actions, est.output_dim)
     out = tmp_path_factory.mktemp("controller")
-    with pytest.warns(UserWarning, match="ONNX"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "ONNX export skipped" where the onnx package is absent
         export_policy(ac, est, out, env_info=cenv.export_info())
     return out
 
@@ -449,3 +452,39 @@ def test_state_dict_roundtrip_is_exact(env):
     again = (env.step(a)[0]["critic"], env.rewards_t, env.inner.sim.t.qpos)
     for x, y in zip(first, again, strict=True):
         torch.testing.assert_close(x, y, rtol=0, atol=0)
+
+
+class _FailingCapture:
+    """Stands in for wp.ScopedCapture where a capture fails (e.g. a host sync inside the step)."""
+
+    def __enter__(self):
+        raise RuntimeError("capture invalidated")
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_failed_graph_capture_falls_back_to_eager_steps(controller_dir, monkeypatch):
+    """A capture failure (only possible on a GPU) costs a warning, not the run: the step's work is done once,
+    as without graphs."""
+    policy = load_frozen_policy(controller_dir)
+    a = torch.randn(N, 9, generator=torch.Generator().manual_seed(2))
+    runs = []
+    for graph in (False, True):
+        e = PlannerEnv(PlannerEnvConfig(num_envs=N, seed=5), policy)
+        e.reset()
+        if graph:
+            e._use_graph = True  # as on a GPU
+            monkeypatch.setattr(wp, "ScopedCapture", _FailingCapture)
+            with pytest.warns(RuntimeWarning, match="capture of the 'pre' step failed"):
+                e.step(a)
+            assert not e._use_graph and not e._graphs
+        else:
+            e.step(a)
+        e.step(a)
+        runs.append((e.inner.sim.t.qpos.clone(), e.rewards_t.clone(), e._steps))
+    for x, y in zip(*runs, strict=True):
+        if isinstance(x, torch.Tensor):
+            torch.testing.assert_close(x, y, rtol=0, atol=0)
+        else:
+            assert x == y == 2
