@@ -9,6 +9,8 @@ which file was missing; no number is ever filled in for it.
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from helom.figures.checkpoints import RANDOM, find_planner, planner_path
 from helom.figures.common import Context, rel, scripts_module, write_json, write_text
@@ -34,6 +36,14 @@ def _checkpoint_for(ctx: Context, key: str):
     return found, None
 
 
+def _trained_iterations(policy: Path) -> int | None:
+    """PPO iterations of an exported planner, from its sidecar (None when it does not say)."""
+    try:
+        return json.loads(Path(policy).with_suffix(".json").read_text())["policy"].get("iteration")
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def make(ctx: Context) -> dict:
     eval_push = scripts_module("eval_push")
 
@@ -57,7 +67,7 @@ def make(ctx: Context) -> dict:
         checkpoints[f"planner_{key}"] = path
         planner = load_frozen_policy(path, ctx.device)
         res = eval_push.run_episodes(planner, controller, episodes, a, ctx.device, label=method)
-        rows[key] = {**row, "status": "measured", **res}
+        rows[key] = {**row, "status": "measured", "iterations": _trained_iterations(path), **res}
 
     size_note = (
         f"Quick run: {episodes} episodes per method (the paper: 1000)."
@@ -73,6 +83,11 @@ def make(ctx: Context) -> dict:
         "the end of the episode (ours only; not in the paper).",
         f'"{NOT_TRAINED}": no checkpoint of that method exists in this checkout (reason in table1.json).',
     ]
+    iters = sorted({r["iterations"] for r in rows.values() if r.get("iterations") is not None})
+    if iters:  # a table of short runs must say so where it is read
+        notes.append(
+            f"Checkpoints trained for {', '.join(map(str, iters))} PPO iterations (their policy.json)."
+        )
     # Beyond the paper: where the objects end up (median over episodes), so a method that rarely
     # succeeds still shows how far it pushed.
     header = [

@@ -74,6 +74,7 @@ def test_table1_measures_a_checkpoint(tmp_path):
     (root / "planner").mkdir(parents=True)
     torch.jit.script(UntrainedPlanner(seed=1)).save(str(root / "planner" / "policy.pt"))
     info = {"policy": {"obs_dim": 81, "num_actions": 9, "inputs": {"history": ["batch", 1, 81]}}}
+    info["policy"]["iteration"] = 7
     (root / "planner" / "policy.json").write_text(json.dumps(info))
     out = tmp_path / "out"
     code, parts = _run(
@@ -92,6 +93,8 @@ def test_table1_measures_a_checkpoint(tmp_path):
         line for line in (out / "table1.md").read_text().splitlines() if line.startswith("| HeLoM |")
     )
     assert helom.split("|")[2].strip() == f"{rows['helom']['success_rate']:.1f}"
+    assert rows["helom"]["iterations"] == 7
+    assert "trained for 7 PPO iterations" in (out / "table1.md").read_text()
 
 
 def test_push_figures_with_an_untrained_policy(push_run):
