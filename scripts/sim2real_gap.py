@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.recording import RecordingError  # noqa: E402
-from helom.sim2real.workflow import Options, run_workflow  # noqa: E402
+from helom.sim2real.workflow import OptionError, Options, run_workflow  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,6 +30,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iters", type=int, default=d.iters, help="Adam iterations per fit")
     ap.add_argument("--max-effects", type=int, default=d.max_effects)
     ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level")
+    ap.add_argument(
+        "--window",
+        type=float,
+        default=d.window,
+        help="s, windowed held-out score: replays restarted from the measured state every WINDOW s "
+        "(the headline gap for whole-robot logs)",
+    )
     ap.add_argument("--actuator-net", action="store_true", help="also train and score the actuator network")
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
@@ -41,10 +48,11 @@ def main(argv: list[str] | None = None) -> int:
         alpha=a.alpha,
         plots=not a.no_plots,
         actuator_net=a.actuator_net,
+        window=a.window,
     )
     try:
         run_workflow(a.recordings, a.out, a.test, opts)
-    except RecordingError as e:
+    except (RecordingError, OptionError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -26,15 +26,11 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
     figs = _plots(report, out, held, meas, nominal, updated) if plots else []
     L = ["# Sim-to-real gap report", ""]
     eff = report["effects"]
-    gb, ga = report["gap_before"], report["gap_after"]
-    cut = 100 * (1 - ga / gb) if gb > 0 else 0.0
     L += [
         f"Recordings: {len(report['recordings'])} ({len(report['heldout'])} held-out parts). "
         f"Joints: {', '.join(report['joint_names'])}.",
         "",
-        f"**Held-out gap** (joint-position RMSE, MuJoCo replay from the measured state): "
-        f"nominal **{gb:.4g} rad**, updated **{ga:.4g} rad** ({cut:.0f} % lower). "
-        f"Sensor noise floor ~{report['noise_floor']:.2g} rad.",
+        *_gap_lines(report),
         "",
     ]
     if eff:
@@ -52,7 +48,7 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         )
     fb = report.get("actuator_net")
     if fb:
-        tr = fb["heldout_torque_rmse"]
+        tr, w = fb["heldout_torque_rmse"], report["windowed"]
         what = "Fallback, learned" if report.get("fallback") else "Learned"
         L += [
             "",
@@ -61,7 +57,9 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
             f"{fb['torque_source']}): held-out torque RMSE ideal PD {tr['ideal_pd']:.4g} Nm, "
             f"least-squares PD {tr['fitted_pd']:.4g} Nm, network **{tr['actuator_net']:.4g} Nm**; "
             f"held-out position RMSE with the network driving the MuJoCo replay "
-            f"{fb['gap_after_actuator_net']:.4g} rad (nominal {report['gap_before']:.4g} rad).",
+            f"{fb['gap_after_actuator_net']:.4g} rad (nominal {report['gap_before']:.4g} rad; "
+            f"{w['window']:g} s windows: {_fmt(fb.get('gap_after_actuator_net_windowed'))} rad, "
+            f"nominal {w['gap_before']:.4g} rad).",
         ]
     v = report["validation"]
     L += [
@@ -103,20 +101,29 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         "",
         "Each step must also keep whole-recording replays of the training data (column 'train replay') "
         f"within {100 * report['options']['long_tolerance']:.0f} % of the current model's. Held-out RMSE: "
-        "MuJoCo replay of the held-out data with that single effect (round 1 only).",
+        "MuJoCo replay of the held-out data with that single effect (round 1 only), whole-recording and "
+        f"in {report['windowed']['window']:g} s windows.",
         "",
         "| round | step | effects | fitted params (all effects) | val RMSE | improvement | p | "
-        "train replay | held-out RMSE |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "train replay | held-out RMSE | held-out (windows) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in report["candidates"]:
         ps = "; ".join(f"{e['name']}: {_params(e['params'])}" for e in c["params"])
         L.append(
             f"| {c['round']} | {c.get('step', 'add')} {c['added']} | {' + '.join(c['effects']) or '-'} | "
             f"{ps} | {c['val_rmse']:.4g} | {100 * c['val_improvement']:.1f} % | {c['p_value']:.2g} | "
-            f"{_fmt(c.get('train_long_rmse'))} | {_fmt(c.get('heldout_rmse'))} |"
+            f"{_fmt(c.get('train_long_rmse'))} | {_fmt(c.get('heldout_rmse'))} | "
+            f"{_fmt(c.get('heldout_rmse_windowed'))} |"
         )
-    L += ["", "## Show: held-out data by regime", "", "| regime | share | nominal (rad) | updated (rad) |"]
+    L += [
+        "",
+        "## Show: held-out data by regime",
+        "",
+        "Whole-recording replay (each held-out part from its first measured state).",
+        "",
+        "| regime | share | nominal (rad) | updated (rad) |",
+    ]
     L.append("|---|---|---|---|")
     for k, row in report["heldout_regimes"].items():
         L.append(f"| {k} | {row['share']:.2f} | {_fmt(row['nominal'])} | {_fmt(row['updated'])} |")
@@ -132,6 +139,38 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         L.append(f"![{f}]({f})")
     L.append("")
     (out / "report.md").write_text("\n".join(L))
+
+
+def _cut(before: float, after: float) -> str:
+    return f"{100 * (1 - after / before):.0f} % lower" if before > 0 else "no gap"
+
+
+def _gap_lines(report: dict) -> list[str]:
+    """The held-out gap, headline first: windowed for whole-robot logs, whole-recording for benches."""
+    gb, ga, w = report["gap_before"], report["gap_after"], report["windowed"]
+    wb, wa = w["gap_before"], w["gap_after"]
+    noise = f"Sensor noise floor ~{report['noise_floor']:.2g} rad."
+    test = (
+        f"paired test over the {w['windows']} windows: {100 * w['improvement']:.1f} % lower geometric-mean "
+        f"window MSE, p {w['p_value']:.2g}"
+    )
+    if report["heldout_gap"]["score"] == "windowed":
+        return [
+            f"**Held-out gap** (joint-position RMSE of MuJoCo replays of {w['window']:g} s windows, each "
+            f"from the measured whole-robot state at its start, pooled): nominal **{wb:.4g} rad**, "
+            f"updated **{wa:.4g} rad** ({_cut(wb, wa)}; {test}). {noise}",
+            "",
+            f"Whole-recording replay (secondary: each held-out part from its first measured state only; a "
+            f"walking robot's replay drifts from the log whatever the actuator model): nominal {gb:.4g} rad, "
+            f"updated {ga:.4g} rad ({_cut(gb, ga)}).",
+        ]
+    return [
+        f"**Held-out gap** (joint-position RMSE, MuJoCo replay from the measured state): "
+        f"nominal **{gb:.4g} rad**, updated **{ga:.4g} rad** ({_cut(gb, ga)}). {noise}",
+        "",
+        f"Windowed ({w['window']:g} s windows, each replayed from the measured state at its start, pooled): "
+        f"nominal {wb:.4g} rad, updated {wa:.4g} rad ({_cut(wb, wa)}; {test}).",
+    ]
 
 
 def _plots(report: dict, out: Path, held, meas, nominal, updated) -> list[str]:
@@ -191,4 +230,27 @@ def _plots(report: dict, out: Path, held, meas, nominal, updated) -> list[str]:
     fig.savefig(out / "candidates.png", dpi=70)
     plt.close(fig)
     files.append("candidates.png")
+    files.append(_window_plot(report, out, plt))
     return files
+
+
+def _window_plot(report: dict, out: Path, plt) -> str:
+    """Per-window held-out RMSE, nominal vs updated, window by window along each held-out part."""
+    w = report["windowed"]
+    pw = w["per_window"]
+    fig, ax = plt.subplots(figsize=(8, 2.8))
+    x = np.arange(len(pw))
+    ax.plot(x, [p["nominal_rmse"] for p in pw], "o-", color="C3", ms=3, lw=1, label="nominal")
+    ax.plot(x, [p["updated_rmse"] for p in pw], "s--", color="C0", ms=3, lw=1, label="updated")
+    for k in range(1, len(pw)):  # a new held-out part starts
+        if pw[k]["recording"] != pw[k - 1]["recording"] or pw[k]["samples"][0] != pw[k - 1]["samples"][1]:
+            ax.axvline(k - 0.5, color="0.6", lw=0.8)
+    ax.axhline(report["noise_floor"], color="0.5", ls=":", lw=1, label="noise floor")
+    ax.set_xlabel(f"window ({w['window']:g} s each, held-out parts in order)")
+    ax.set_ylabel("held-out RMSE (rad)")
+    ax.set_title(f"windowed held-out score: paired test p {w['p_value']:.2g}", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "heldout_windows.png", dpi=70)
+    plt.close(fig)
+    return "heldout_windows.png"

@@ -9,7 +9,13 @@
   per-segment log error ratios, p <= alpha); nothing is named on data the nominal model explains;
 - add: updated MJCF per nominal model + actuator-parameter JSON (model_writer.py);
 - show: MuJoCo replay of held-out data (other recordings, or each recording's last
-  `holdout_frac`) with nominal and updated models.
+  `holdout_frac`) with nominal and updated models, scored two ways: one replay of each held-out part
+  from its first measured state, and `window`-second windows (multiple shooting), each replayed from
+  the measured state at its start, pooled, with a paired test of nominal vs updated over the windows.
+  A walking robot's replay drifts from the log within a second or two whatever its actuator model
+  (contact dynamics amplify any difference), so for whole-robot logs the windowed score is the
+  headline and the whole-recording replay a secondary number; bench logs keep the whole-recording
+  headline (their replay does not drift away).
 If the named effects explain less than half of the validation gap, no effect is named and the
 learned actuator model (actuator_net.py) is trained and scored instead.
 """
@@ -52,6 +58,27 @@ class Options:
     net_steps: int = 1500
     actuator_net: bool = False  # also train and score the actuator network when effects explain the gap
     plots: bool = True
+    window: float = 0.5  # s, windowed held-out score: each window replayed from its measured start
+
+
+MIN_WINDOW_SAMPLES = 5
+"""A window must span at least this many samples: its first sample is the measured start state
+(error 0 by construction), so a shorter window mostly scores its own initial condition."""
+
+
+class OptionError(ValueError):
+    """A bad option value: the message names the option (and its command-line flag)."""
+
+    def __init__(self, name: str, value, problem: str):
+        flag = "--" + name.replace("_", "-")
+        super().__init__(f"option {name} ({flag}) = {value!r}: {problem}")
+
+
+def check_options(opts: Options) -> None:
+    """Option values that need no data, checked before anything is read or written."""
+    w = opts.window
+    if isinstance(w, bool) or not isinstance(w, int | float) or not np.isfinite(w) or w <= 0:
+        raise OptionError("window", w, "expected a positive number of seconds")
 
 
 @dataclass
@@ -59,6 +86,42 @@ class HeldOut:
     rec: Recording
     i0: int
     i1: int
+
+
+def _check_window(held: list[HeldOut], window: float) -> None:
+    """The window must hold MIN_WINDOW_SAMPLES samples of every held-out part it cuts (a part
+    shorter than one window is one window, whatever its length)."""
+    for h in held:
+        t = h.rec.t[h.i0 : h.i1]
+        if len(t) < 2 or t[-1] - t[0] < window:
+            continue
+        dt = float(np.median(np.diff(t)))
+        if window < MIN_WINDOW_SAMPLES * dt * (1 - 1e-6):
+            raise OptionError(
+                "window",
+                window,
+                f"shorter than {MIN_WINDOW_SAMPLES} samples of {h.rec.name} (sample period {dt:.3g} s): "
+                f"give at least {MIN_WINDOW_SAMPLES * dt:.3g} s",
+            )
+
+
+def windows(h: HeldOut, window: float) -> list[HeldOut]:
+    """Consecutive windows of `window` s tiling the held-out part h. A last window shorter than half a
+    window or than MIN_WINDOW_SAMPLES samples (a recording cut at a fall, or one not a multiple of
+    the window) is merged into the one before; a part shorter than one window is a single window."""
+    t = h.rec.t[h.i0 : h.i1]
+    n_edges = int(np.floor((t[-1] - t[0]) / window + 1e-9)) + 1
+    # the small margin keeps a sample that lies on an edge up to rounding in the window it starts
+    starts = np.unique(np.searchsorted(t, t[0] + window * np.arange(n_edges) - 1e-6 * window))
+    bounds = [h.i0 + int(a) for a in starts if a < len(t)] + [h.i1]
+    out: list[HeldOut] = []
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        short = b - a < MIN_WINDOW_SAMPLES or (b == h.i1 and h.rec.t[b - 1] - h.rec.t[a] < 0.5 * window)
+        if out and short:
+            out[-1] = HeldOut(h.rec, out[-1].i0, b)
+        else:
+            out.append(HeldOut(h.rec, a, b))
+    return out
 
 
 def noise_floor(recs: list[Recording]) -> float:
@@ -145,17 +208,84 @@ class _Models:
         return updated_model(path, self.joint_names, cfg)
 
 
+def _replay_one(m: mujoco.MjModel, h: HeldOut, torque_nets=None) -> dict:
+    tm = None
+    if torque_nets is not None:
+        net, hdt = torque_nets
+        v = velocity_estimate(h.rec.t, h.rec.q, h.rec.qd)
+        tm = an.NetTorqueModel(net, hdt, m.opt.timestep, h.rec.q[h.i0], v[h.i0], h.rec.q_cmd[h.i0])
+    return replay_signals(m, h.rec, h.i0, h.i1, torque_model=tm)
+
+
 def _replay_all(models: _Models, held: list[HeldOut], cfg: Config | None, torque_nets=None) -> list[dict]:
+    return [_replay_one(models.get(h.rec.model_path, cfg), h, torque_nets) for h in held]
+
+
+def _replay_windows(
+    models: _Models, wins: list[list[HeldOut]], cfg: Config | None, torque_nets=None
+) -> list[np.ndarray]:
+    """Residuals (simulated - measured q) of every window, each replayed from its own first sample's
+    measured state (whole robot: base and other joints too, as replay_signals starts any replay);
+    the model is built once per held-out part."""
     out = []
-    for h in held:
-        m = models.get(h.rec.model_path, cfg)
-        tm = None
-        if torque_nets is not None:
-            net, hdt = torque_nets
-            v = velocity_estimate(h.rec.t, h.rec.q, h.rec.qd)
-            tm = an.NetTorqueModel(net, hdt, m.opt.timestep, h.rec.q[h.i0], v[h.i0], h.rec.q_cmd[h.i0])
-        out.append(replay_signals(m, h.rec, h.i0, h.i1, torque_model=tm))
+    for ws in wins:
+        m = models.get(ws[0].rec.model_path, cfg)
+        out += [_replay_one(m, w, torque_nets)["q"] - w.rec.q[w.i0 : w.i1] for w in ws]
     return out
+
+
+def _window_mse(res: list[np.ndarray]) -> np.ndarray:
+    return np.array([float(np.mean(r**2)) for r in res])
+
+
+def windowed_score(
+    wins: list[list[HeldOut]],
+    res_nominal: list[np.ndarray],
+    res_updated: list[np.ndarray],
+    eps2: float,
+    alpha: float,
+) -> dict:
+    """Pooled RMSE over all windows, nominal and updated, and the paired test over windows (as for
+    the validation segments: geometric-mean window MSE improvement, one-sided p)."""
+    mse_n, mse_u = _window_mse(res_nominal), _window_mse(res_updated)
+    rel, p = _significance(mse_n, mse_u, eps2)
+    flat = [w for ws in wins for w in ws]
+    return {
+        "windows": len(flat),
+        "gap_before": _pooled_rmse(res_nominal),
+        "gap_after": _pooled_rmse(res_updated),
+        "improvement": rel,
+        "p_value": p,
+        "significant": bool(rel > 0 and p <= alpha),
+        "per_window": [
+            {
+                "recording": w.rec.name,
+                "samples": [w.i0, w.i1],
+                "t": [float(w.rec.t[w.i0]), float(w.rec.t[w.i1 - 1])],
+                "nominal_rmse": float(np.sqrt(a)),
+                "updated_rmse": float(np.sqrt(b)),
+            }
+            for w, a, b in zip(flat, mse_n, mse_u, strict=True)
+        ],
+    }
+
+
+def _headline(held: list[HeldOut], gap_before: float, gap_after: float, win: dict, window: float) -> dict:
+    """The held-out gap the report leads with: windowed where any held-out part is a whole-robot log
+    (its one-start replay drifts whatever the model), else the whole-recording replay."""
+    if any(h.rec.whole_robot for h in held):
+        return {
+            "score": "windowed",
+            "gap_before": win["gap_before"],
+            "gap_after": win["gap_after"],
+            "why": f"whole-robot logs: {window:g} s windows, each replayed from its measured state",
+        }
+    return {
+        "score": "whole_recording",
+        "gap_before": gap_before,
+        "gap_after": gap_after,
+        "why": "bench logs: each held-out part replayed from its first measured state",
+    }
 
 
 def run_workflow(
@@ -167,6 +297,7 @@ def run_workflow(
 ) -> dict:
     """Run the workflow; writes DIR/report.json, report.md, plots, models/ and actuator_params.json."""
     opts = opts or Options()
+    check_options(opts)
     t_start = time.time()
     recs = load_recordings(list(paths) + list(test_paths or []))  # all validated before any output
     test_recs = recs[len(paths) :] if test_paths else None
@@ -174,6 +305,8 @@ def run_workflow(
     out_dir = Path(out_dir)
     joint_names = recs[0].joint_names
     train, held = _split(recs, test_recs, opts.holdout_frac)
+    _check_window(held, opts.window)
+    wins = [windows(h, opts.window) for h in held]
     models = _Models(joint_names)
     sigma = noise_floor(recs + (test_recs or []))
 
@@ -337,16 +470,21 @@ def run_workflow(
     updated_held = _replay_all(models, held, final_cfg) if named else nominal_held
     gap_before = _pooled_rmse([s["q"] - m for s, m in zip(nominal_held, meas, strict=True)])
     gap_after = _pooled_rmse([s["q"] - m for s, m in zip(updated_held, meas, strict=True)])
+    win_nominal = _replay_windows(models, wins, None)
+    win_updated = _replay_windows(models, wins, final_cfg) if named else win_nominal
+    windowed = dict(window=opts.window, **windowed_score(wins, win_nominal, win_updated, eps2, opts.alpha))
+    headline = _headline(held, gap_before, gap_after, windowed, opts.window)
     for entry, (r, _) in zip(candidates_report[: len(round1)], round1, strict=True):
         sims = _replay_all(models, held, r.config)
         entry["heldout_rmse"] = _pooled_rmse([s["q"] - m for s, m in zip(sims, meas, strict=True)])
+        entry["heldout_rmse_windowed"] = _pooled_rmse(_replay_windows(models, wins, r.config))
     held_regimes = _regimes_heldout(held, nominal_held, updated_held, models)
 
     fallback = net_eval = None
     if gap_significant and not explains_well:
         log("no library effect explains the gap well: training the actuator network instead")
     if opts.actuator_net or (gap_significant and not explains_well):
-        net_eval = _actuator_net_eval(train, held, models, meas, opts, out_dir)
+        net_eval = _actuator_net_eval(train, held, wins, models, meas, opts, out_dir)
         if gap_significant and not explains_well:
             fallback = net_eval
 
@@ -355,9 +493,12 @@ def run_workflow(
         "heldout": [{"recording": str(h.rec.path), "samples": [h.i0, h.i1]} for h in held],
         "joint_names": joint_names,
         "effects": _cfg_effects(final_cfg, named),
+        "heldout_gap": headline,
         "gap_before": gap_before,
         "gap_after": gap_after,
         "gap_unit": "rad, held-out joint-position RMSE, all joints pooled (MuJoCo replay)",
+        "gap_score": "whole_recording: each held-out part replayed from its first measured state",
+        "windowed": windowed,
         "noise_floor": sigma,
         "gap_significant": bool(gap_significant),
         "validation": {
@@ -387,8 +528,23 @@ def run_workflow(
     from helom.sim2real.report import write_report
 
     write_report(report, out_dir, held, meas, nominal_held, updated_held, opts.plots)
-    log(f"gap {gap_before:.4g} -> {gap_after:.4g} rad; effects {named or 'none'}; {report['seconds']:.1f} s")
+    log(_summary(report))
     return report
+
+
+def _summary(report: dict) -> str:
+    """The run's last log line: the headline gap first, the other score labelled."""
+    w, hl = report["windowed"], report["heldout_gap"]
+    win = (
+        f"{w['gap_before']:.4g} -> {w['gap_after']:.4g} rad "
+        f"({w['windows']} windows of {w['window']:g} s, p {w['p_value']:.2g})"
+    )
+    whole = f"{report['gap_before']:.4g} -> {report['gap_after']:.4g} rad"
+    if hl["score"] == "windowed":
+        gaps = f"held-out gap {win}; whole-recording replay {whole}"
+    else:
+        gaps = f"gap {whole}; windowed {win}"
+    return f"{gaps}; effects {[e['name'] for e in report['effects']] or 'none'}; {report['seconds']:.1f} s"
 
 
 def _load(rec: Recording, nom) -> np.ndarray:
@@ -455,7 +611,7 @@ def _regimes_heldout(held, nominal_held, updated_held, models) -> dict:
     return regime_table({"nominal": np.concatenate(res_n), "updated": np.concatenate(res_u)}, masks)
 
 
-def _actuator_net_eval(train, held, models, meas, opts: Options, out_dir: Path) -> dict:
+def _actuator_net_eval(train, held, wins, models, meas, opts: Options, out_dir: Path) -> dict:
     """Part 4: the actuator network trained on the training data, scored on the held-out data."""
     import torch
 
@@ -476,11 +632,13 @@ def _actuator_net_eval(train, held, models, meas, opts: Options, out_dir: Path) 
         err["actuator_net"].append(pred - te.tau)
     sims = _replay_all(models, held, None, torque_nets=(net, hdt))
     gap_net = _pooled_rmse([s["q"] - m for s, m in zip(sims, meas, strict=True)])
+    gap_net_win = _pooled_rmse(_replay_windows(models, wins, None, torque_nets=(net, hdt)))
     return {
         "model": "actuator_net",
         "torque_source": tr.source,
         "heldout_torque_rmse": {k: _pooled_rmse(v) for k, v in err.items()},
         "gap_after_actuator_net": gap_net,
+        "gap_after_actuator_net_windowed": gap_net_win,
         "weights": str(out_dir / "actuator_net.npz"),
     }
 

@@ -103,3 +103,11 @@ def test_workflow_names_softer_servo_under_load(tmp_path):
     assert abs(np.median(kp) - KP_SCALE) < 0.08 and np.all(np.abs(kp - KP_SCALE) < 0.15), msg
     assert rep["gap_after"] < 0.5 * rep["gap_before"], msg
     assert rep["validation"]["load_stream_recordings"] == 1
+    # whole-robot logs lead with the windowed score; the fitted servo wins it window by window
+    w = rep["windowed"]
+    print(
+        f"windowed ({w['windows']} windows): {w['gap_before']:.4g} -> {w['gap_after']:.4g} rad, "
+        f"p {w['p_value']:.2g}"
+    )
+    assert rep["heldout_gap"]["score"] == "windowed" and rep["heldout_gap"]["gap_after"] == w["gap_after"]
+    assert w["gap_after"] < 0.5 * w["gap_before"] and w["p_value"] <= 0.01, w
