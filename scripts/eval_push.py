@@ -43,7 +43,13 @@ import torch  # noqa: E402
 import warp as wp  # noqa: E402
 
 from helom import ASSETS  # noqa: E402
-from helom.envs.planner import OUTCOME_NAMES, OUTCOME_SUCCESS, PlannerEnv, PlannerEnvConfig  # noqa: E402
+from helom.envs.planner import (  # noqa: E402
+    FRICTION_COMBINE,
+    OUTCOME_NAMES,
+    OUTCOME_SUCCESS,
+    PlannerEnv,
+    PlannerEnvConfig,
+)
 from helom.envs.planner_train import load_frozen_policy  # noqa: E402
 from helom.objects import ObjectRanges  # noqa: E402
 from helom.sim.device import DeviceError, resolve_device  # noqa: E402
@@ -88,6 +94,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=[],
         metavar="KEY=PATH",
         help=f"ablation policies, KEY in {sorted(k for k in TABLE_I if k != 'helom')}",
+    )
+    p.add_argument(
+        "--friction-combine",
+        choices=FRICTION_COMBINE,
+        default="max",
+        help="object-ground friction from the two sampled coefficients (PlannerEnvConfig.friction_combine); "
+        "use the planner's training setting",
     )
     p.add_argument("--disturb", action="store_true", help="also run the mid-push disturbance test (HeLoM)")
     p.add_argument(
@@ -160,6 +173,7 @@ def run_episodes(
         objects=objects or ObjectRanges(),
         irregular_object=None if irregular is None else str(irregular),
         termination=PlannerTerminationConfig(episode_length_s=a.episode_seconds),
+        friction_combine=getattr(a, "friction_combine", "max"),
     )
     env = PlannerEnv(cfg, controller)
     dev = env.device

@@ -70,8 +70,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="append",
         default=[],
         metavar="FIELD=VALUE",
-        help="controller stage: override a ControllerEnvConfig field by dotted path, value as JSON "
-        "(e.g. --env rewards.sigma_xy=0.1); repeatable; saved in the run's config",
+        help="override a field of the stage's env config (ControllerEnvConfig, PlannerEnvConfig) by dotted "
+        "path, value as JSON (e.g. --env rewards.sigma_xy=0.1, --env friction_combine=average); repeatable; "
+        "saved in the run's config",
     )
     p.add_argument(
         "--snapshots",
@@ -87,8 +88,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     a = p.parse_args(argv)
     check_actuator_model_args(p, a)
-    if a.stage != "controller" and (a.standin is not None or a.actuator_net is not None or a.env):
-        p.error("--standin / --actuator-net / --env are options of the controller stage")
+    if a.stage != "controller" and (a.standin is not None or a.actuator_net is not None):
+        p.error("--standin / --actuator-net are options of the controller stage")
     return a
 
 

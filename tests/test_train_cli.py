@@ -41,10 +41,22 @@ def test_missing_resume_checkpoint():
     assert "no such checkpoint" in r.stderr
 
 
-def test_env_override_is_a_controller_stage_option():
-    r = _run("--stage", "planner", "--device", "cpu", "--env", "rewards.sigma_xy=0.1", "--iterations", "0")
+def test_planner_env_override_names_the_field():
+    ctrl = "assets/checkpoints/controller/policy.pt"
+    r = _run(
+        "--stage",
+        "planner",
+        "--device",
+        "cpu",
+        "--controller",
+        ctrl,
+        "--env",
+        "friction_mix=1",
+        "--iterations",
+        "0",
+    )
     assert r.returncode != 0
-    assert "--env are options of the controller stage" in r.stderr
+    assert "no field 'friction_mix'" in r.stderr and "friction_combine" in r.stderr, r.stderr[-2000:]
 
 
 def test_bad_env_override_names_the_field():

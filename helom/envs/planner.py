@@ -185,6 +185,12 @@ class PlannerEnvConfig:
     """False: the paper's "w/o curriculum" ablation, every target from the full range."""
     objects: ObjectRanges = field(default_factory=ObjectRanges)
     """Object table ranges (defaults: the paper's), ground friction included."""
+    friction_combine: str = "max"
+    """How the object-ground contact's sliding friction follows from the two sampled coefficients:
+    "max" (MuJoCo's rule for geoms of equal priority) or "average" (PhysX's default combine mode, so
+    Isaac Gym's and the paper's): the object geoms get priority 1 and friction (mu_object + mu_ground)/2,
+    which then also applies where the robot touches the object. The privileged observation keeps
+    mu_object either way."""
     irregular_object: str | None = None
     """Folder of a cached irregular object (helom.objects.get_irregular): the scene's object is that
     mesh body instead of the box/cylinder; only its friction and the ground's are randomized."""
@@ -264,6 +270,7 @@ def sample_primitive_object(
     mass_range: wp.vec2,
     friction_range: wp.vec2,
     ground_friction_range: wp.vec2,
+    friction_average: int,
     com_lo: wp.vec3,
     com_hi: wp.vec3,
     restitution_range: wp.vec2,
@@ -349,9 +356,12 @@ def sample_primitive_object(
     geom_rbound_out[worldid, box_geom] = wp.length(box_size)
     geom_rbound_out[worldid, cylinder_geom] = wp.sqrt(cyl_size[0] * cyl_size[0] + cyl_size[1] * cyl_size[1])
 
+    mu_contact = mu  # of the object geoms ("max": MuJoCo combines it with the ground's by max)
+    if friction_average != 0:
+        mu_contact = 0.5 * (mu + mu_ground)
     for g in range(3):
         gid = box_geom
-        val = mu
+        val = mu_contact
         if g == 1:
             gid = cylinder_geom
         elif g == 2:
@@ -398,6 +408,7 @@ def sample_object_friction(
     ground_geom: int,
     friction_range: wp.vec2,
     ground_friction_range: wp.vec2,
+    friction_average: int,
     # Data in:
     mask_in: wp.array[int],
     # Data out:
@@ -413,10 +424,13 @@ def sample_object_friction(
     rng_counter_out[worldid] = rng_counter_out[worldid] + 1
     mu = wp.randf(rng, friction_range[0], friction_range[1])
     mu_ground = wp.randf(rng, ground_friction_range[0], ground_friction_range[1])
+    mu_contact = mu
+    if friction_average != 0:
+        mu_contact = 0.5 * (mu + mu_ground)
     for i in range(object_geom.shape[0]):
         g = object_geom[i]
         f = geom_friction_out[worldid, g]
-        geom_friction_out[worldid, g] = wp.vec3(mu, f[1], f[2])
+        geom_friction_out[worldid, g] = wp.vec3(mu_contact, f[1], f[2])
     f = geom_friction_out[worldid, ground_geom]
     geom_friction_out[worldid, ground_geom] = wp.vec3(mu_ground, f[1], f[2])
     object_params_out[worldid, object_params_out.shape[1] - 1] = mu
@@ -813,6 +827,11 @@ class PlannerEnv:
         self.object_qposadr, self.object_dofadr = int(mjm.jnt_qposadr[jnt]), int(mjm.jnt_dofadr[jnt])
         self.object_geoms = np.nonzero(mjm.geom_bodyid == self.object_body)[0].astype(np.int32)
         self.ground_geom = sim.name2id(obj.mjOBJ_GEOM, "ground")
+        self._friction_average = _friction_average(cfg.friction_combine)
+        if self._friction_average:  # the object's friction (the combined value) wins in its contacts
+            priority = sim.m.geom_priority.numpy()
+            priority[self.object_geoms] = 1
+            sim.m.geom_priority.assign(priority)
         base = sim.name2id(obj.mjOBJ_BODY, "base")
         foot_sites = [sim.name2id(obj.mjOBJ_SITE, f) for f in FRONT_FEET]
         foot_geoms = [sim.name2id(obj.mjOBJ_GEOM, f) for f in FRONT_FEET]
@@ -1195,6 +1214,7 @@ class PlannerEnv:
                     self.ground_geom,
                     wp.vec2(*r.friction),
                     wp.vec2(*r.ground_friction),
+                    self._friction_average,
                     mask,
                 ],
                 outputs=[self.object_rng, self.object_params, m.geom_friction],
@@ -1218,6 +1238,7 @@ class PlannerEnv:
                 wp.vec2(*r.mass),
                 wp.vec2(*r.friction),
                 wp.vec2(*r.ground_friction),
+                self._friction_average,
                 com_lo,
                 com_hi,
                 wp.vec2(*r.restitution),
@@ -1432,6 +1453,17 @@ class PlannerEnv:
 
 # ------------------------------------------------------------------------------------------------
 # Helpers.
+
+
+FRICTION_COMBINE = ("max", "average")
+
+
+def _friction_average(combine: str) -> int:
+    if combine not in FRICTION_COMBINE:
+        raise ValueError(
+            f"PlannerEnvConfig.friction_combine: {combine!r}, expected one of {FRICTION_COMBINE}"
+        )
+    return int(combine == "average")
 
 
 def _front_reach(

@@ -25,7 +25,7 @@ from typing import Any
 import torch
 
 from helom.envs.planner import REWARD_GROUPS, FrozenPolicy, PlannerEnv, PlannerEnvConfig
-from helom.rl.config import CriticConfig, RunnerConfig, config_from_dict, planner_config
+from helom.rl.config import CriticConfig, RunnerConfig, apply_overrides, config_from_dict, planner_config
 from helom.rl.estimator import DreamWaQEstimator
 from helom.rl.export import ExportedPolicy
 from helom.rl.models import ActorCritic
@@ -206,6 +206,7 @@ def build_planner(
         no_turn_reward=bool(getattr(args, "no_turn_reward", False)),
         no_phase_weights=bool(getattr(args, "no_phase_weights", False)),
     )
+    env_cfg = apply_overrides(env_cfg, list(getattr(args, "env", None) or []), what="--env")
     env = PlannerEnv(env_cfg, controller)
     overrides: dict[str, Any] = {}
     for name, key in (("save_interval", "save_interval"), ("steps_per_env", "num_steps_per_env")):

@@ -116,7 +116,9 @@ def fig4_scenarios(irregular_folder: Path | None) -> list[Scenario]:
 # Env + scenario set-up
 
 
-def make_env(controller, n: int, device: str, seed: int, irregular: str | None = None):
+def make_env(
+    controller, n: int, device: str, seed: int, irregular: str | None = None, friction_combine: str = "max"
+):
     """A PlannerEnv for figure rollouts: no curriculum, hold mode, nominal robot (no Table IV draws)."""
     from helom.envs.controller import ControllerEnvConfig
     from helom.envs.planner import PlannerEnv, PlannerEnvConfig
@@ -130,6 +132,7 @@ def make_env(controller, n: int, device: str, seed: int, irregular: str | None =
         end_on_success=False,
         log_stats=False,
         irregular_object=irregular,
+        friction_combine=friction_combine,
     )
     return PlannerEnv(cfg, controller)
 
@@ -170,12 +173,15 @@ def setup_scenarios(env, scenarios: list[Scenario]) -> None:
         mass = np.array([s.mass for s in scenarios], np.float64)
         com = np.array([s.com for s in scenarios], np.float64)
         friction = np.array([s.friction for s in scenarios], np.float64)
+        ground = np.array([s.ground_friction for s in scenarios], np.float64)
+        # The object geoms carry the contact's coefficient (PlannerEnvConfig.friction_combine).
+        contact = 0.5 * (friction + ground) if env._friction_average else friction
         params = ObjectParams(
             type=types,
             size=size,
             mass=mass,
-            friction=friction,
-            ground_friction=np.array([s.ground_friction for s in scenarios], np.float64),
+            friction=contact,
+            ground_friction=ground,
             com_offset=com,
             inertia=shape_inertia(types, mass, size),
             restitution=np.zeros(n),

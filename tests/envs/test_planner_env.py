@@ -426,6 +426,11 @@ def test_build_planner_trains_and_exports(controller_dir, tmp_path):
     )
 
 
+def test_build_planner_env_overrides(controller_dir):
+    _, env = build_planner("cpu", 2, _args(controller_dir, env=["friction_combine=average"]), None)
+    assert env.cfg.friction_combine == "average" and env._friction_average == 1
+
+
 def test_build_planner_ablations(controller_dir, tmp_path):
     args = _args(
         controller_dir, no_curriculum=True, no_turn_reward=True, no_phase_weights=True, no_smoothness=True
@@ -488,3 +493,29 @@ def test_failed_graph_capture_falls_back_to_eager_steps(controller_dir, monkeypa
             torch.testing.assert_close(x, y, rtol=0, atol=0)
         else:
             assert x == y == 2
+
+
+def test_average_friction_combine_sets_the_object_ground_contact(controller_dir):
+    """friction_combine="average" (PhysX's rule): the object-ground contacts MuJoCo builds carry
+    (mu_object + mu_ground) / 2, while the privileged observation keeps mu_object; "max" is MuJoCo's."""
+    policy = load_frozen_policy(controller_dir)
+    for combine in ("average", "max"):
+        e = PlannerEnv(PlannerEnvConfig(num_envs=N, seed=7, friction_combine=combine), policy)
+        e.reset()
+        for _ in range(15):  # the object is dropped from a few cm at reset: let it land
+            e.step(torch.zeros(N, 9))
+        sim = e.inner.sim
+        gf = _np(sim.model_view("geom_friction"))[:, :, 0]
+        mu_obj = _np(e.object_params_t)[:, -1]
+        mu_ground = gf[:, e.ground_geom]
+        want = 0.5 * (mu_obj + mu_ground) if combine == "average" else np.maximum(mu_obj, mu_ground)
+        n = int(sim.d.nacon.numpy()[0])
+        geom = sim.d.contact.geom.numpy()[:n]
+        world = sim.d.contact.worldid.numpy()[:n]
+        fric = sim.d.contact.friction.numpy()[:n, 0]
+        obj = np.isin(geom, e.object_geoms).any(1) & (geom == e.ground_geom).any(1)
+        assert obj.sum() >= N, (combine, obj.sum())  # every object rests on the ground
+        np.testing.assert_allclose(fric[obj], want[world[obj]], rtol=1e-5, err_msg=combine)
+        assert ((mu_obj >= 0.3) & (mu_obj <= 0.8)).all()  # the paper's object table, both ways
+    with pytest.raises(ValueError, match="friction_combine: 'mean'"):
+        PlannerEnv(PlannerEnvConfig(num_envs=1, friction_combine="mean"), policy)
