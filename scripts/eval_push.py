@@ -49,6 +49,7 @@ from helom.envs.planner import (  # noqa: E402
     OUTCOME_SUCCESS,
     PlannerEnv,
     PlannerEnvConfig,
+    trained_friction_combine,
 )
 from helom.envs.planner_train import load_frozen_policy  # noqa: E402
 from helom.objects import ObjectRanges  # noqa: E402
@@ -98,9 +99,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--friction-combine",
         choices=FRICTION_COMBINE,
-        default="max",
+        default=None,
         help="object-ground friction from the two sampled coefficients (PlannerEnvConfig.friction_combine); "
-        "use the planner's training setting",
+        "default: each planner's training setting (its sidecar)",
     )
     p.add_argument("--disturb", action="store_true", help="also run the mid-push disturbance test (HeLoM)")
     p.add_argument(
@@ -163,6 +164,7 @@ def run_episodes(
 ) -> dict:
     """`episodes` first episodes of fresh worlds; returns outcome counts, success rate and mean time."""
     n_env = min(episodes, a.num_envs or episodes)
+    combine = getattr(a, "friction_combine", None) or trained_friction_combine(planner)
     cfg = PlannerEnvConfig(
         num_envs=n_env,
         device=device,
@@ -173,7 +175,7 @@ def run_episodes(
         objects=objects or ObjectRanges(),
         irregular_object=None if irregular is None else str(irregular),
         termination=PlannerTerminationConfig(episode_length_s=a.episode_seconds),
-        friction_combine=getattr(a, "friction_combine", "max"),
+        friction_combine=combine,
     )
     env = PlannerEnv(cfg, controller)
     dev = env.device
@@ -237,6 +239,7 @@ def run_episodes(
         "avg_time_s": float(t[ok].mean()) if bool(ok.any()) else None,
         "outcomes": {name: int((outcome == code).sum()) for code, name in enumerate(OUTCOME_NAMES)},
         "seconds": round(time.perf_counter() - t0, 1),
+        "friction_combine": combine,
     }
     d0, d1, y1 = torch.cat(dist0s), torch.cat(dists), torch.cat(yaws)
     res["goal_error"] = {  # at the end of each episode (one control step before the reset)

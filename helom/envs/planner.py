@@ -1442,6 +1442,7 @@ class PlannerEnv:
             "success_dist": tc.success_dist,
             "success_yaw": tc.success_yaw,
             "episode_length_s": tc.episode_length_s,
+            "friction_combine": self.cfg.friction_combine,
             "controller": {
                 "source": self.controller.source,
                 "history_length": self.controller.history_length,
@@ -1456,6 +1457,12 @@ class PlannerEnv:
 
 
 FRICTION_COMBINE = ("max", "average")
+
+
+def trained_friction_combine(policy: FrozenPolicy) -> str:
+    """The `friction_combine` a planner was trained with (its sidecar; "max" for planners exported
+    before the option existed, and for the untrained stand-in): evaluate it under the same physics."""
+    return str(policy.info.get("env", {}).get("friction_combine", "max"))
 
 
 def _friction_average(combine: str) -> int:

@@ -18,8 +18,10 @@ SNAPSHOTS = (0, 2, 4, 5, 7)
 
 def make(ctx: Context) -> dict:
 
+    from helom.envs.planner import trained_friction_combine
+
     planner, label, controller = push_policies(ctx)
-    env = make_env(controller, 1, ctx.device, ctx.seed)
+    env = make_env(controller, 1, ctx.device, ctx.seed, friction_combine=trained_friction_combine(planner))
     rec = run_push(
         env, planner, [FIG3_SCENARIO], ctx.sizes.push_seconds, progress_bar=ctx.progress, desc=NAME
     )[0]

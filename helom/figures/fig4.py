@@ -34,6 +34,8 @@ def make(ctx: Context) -> dict:
         gl.free()
     except RenderBackendError as e:
         raise Skip(f"no headless GL context for the renders: {e}") from None
+    from helom.envs.planner import trained_friction_combine
+
     planner, label, controller = push_policies(ctx)
     folder, irregular_note = _irregular_folder()
     scenarios = fig4_scenarios(folder)
@@ -45,7 +47,14 @@ def make(ctx: Context) -> dict:
     for group in groups:
         if not group:
             continue
-        env = make_env(controller, len(group), ctx.device, ctx.seed, irregular=group[0].irregular)
+        env = make_env(
+            controller,
+            len(group),
+            ctx.device,
+            ctx.seed,
+            irregular=group[0].irregular,
+            friction_combine=trained_friction_combine(planner),
+        )
         recs = run_push(
             env,
             planner,

@@ -20,8 +20,10 @@ def make(ctx: Context) -> dict:
 
     eval_push = scripts_module("eval_push")
 
+    from helom.envs.planner import trained_friction_combine
+
     planner, label, controller = push_policies(ctx)
-    env = make_env(controller, 1, ctx.device, ctx.seed)
+    env = make_env(controller, 1, ctx.device, ctx.seed, friction_combine=trained_friction_combine(planner))
     steps = int(round(ctx.sizes.push_seconds / env.dt))
     # the disturbance must fall inside the figure's budget: at the latest a third into it
     disturb = {**eval_push.DISTURB, "latest_step": min(eval_push.DISTURB["latest_step"], max(steps // 3, 1))}

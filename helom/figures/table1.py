@@ -67,7 +67,12 @@ def make(ctx: Context) -> dict:
         checkpoints[f"planner_{key}"] = path
         planner = load_frozen_policy(path, ctx.device)
         res = eval_push.run_episodes(planner, controller, episodes, a, ctx.device, label=method)
-        rows[key] = {**row, "status": "measured", "iterations": _trained_iterations(path), **res}
+        rows[key] = {
+            **row,
+            "status": "measured",
+            "iterations": _trained_iterations(path),
+            **res,  # incl. friction_combine: each planner runs under its training physics
+        }
 
     size_note = (
         f"Quick run: {episodes} episodes per method (the paper: 1000)."

@@ -26,7 +26,10 @@ C=${C:-assets/checkpoints/controller/policy.pt}
 echo "controller for the planners: $C"
 # The planner's CUDA graph: PlannerEnv falls back to eager steps with a RuntimeWarning if its capture
 # fails (grep the train.logs for "capture"), so no separate check spends the call's time on it.
+# FRICTION: the object-ground friction rule; "average" is PhysX's (the paper's simulator), see
+# assets/checkpoints/planner/README.md (the committed 50-iteration planners were trained with "max").
 common="--stage planner --controller $C --num-envs ${NUM_ENVS:-2048} --iterations 100000 --seed ${SEED:-1}"
+common="$common --env friction_combine=${FRICTION:-average}"
 runs=(planner "$common"
   planner_no_curriculum "$common --no-curriculum"
   planner_no_turn_reward "$common --no-turn-reward"

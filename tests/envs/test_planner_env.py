@@ -29,6 +29,7 @@ from helom.envs.planner import (
     FrozenPolicy,
     PlannerEnv,
     PlannerEnvConfig,
+    trained_friction_combine,
 )
 from helom.envs.planner_train import (
     build_planner,
@@ -426,9 +427,13 @@ def test_build_planner_trains_and_exports(controller_dir, tmp_path):
     )
 
 
-def test_build_planner_env_overrides(controller_dir):
-    _, env = build_planner("cpu", 2, _args(controller_dir, env=["friction_combine=average"]), None)
+def test_build_planner_env_overrides(controller_dir, tmp_path):
+    runner, env = build_planner("cpu", 2, _args(controller_dir, env=["friction_combine=average"]), None)
     assert env.cfg.friction_combine == "average" and env._friction_average == 1
+    runner.export(tmp_path / "export")
+    planner = load_frozen_policy(tmp_path / "export" / "policy.pt")
+    assert trained_friction_combine(planner) == "average"  # evaluations follow the training physics
+    assert trained_friction_combine(load_frozen_policy(controller_dir)) == "max"  # no record: MuJoCo's
 
 
 def test_build_planner_ablations(controller_dir, tmp_path):
