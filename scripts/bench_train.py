@@ -1,9 +1,12 @@
-"""Benchmark end-to-end Controller training (collection + PPO/estimator update), env steps/s.
+"""Benchmark end-to-end training (collection + PPO/estimator or L2C2 update), env steps/s.
 
     python scripts/bench_train.py --device cuda --num-envs 4096 16384 --iterations 20
+    python scripts/bench_train.py --stage planner --controller assets/checkpoints/controller/policy.pt \
+        --device cuda --num-envs 4096 --iterations 10
 Builds the same runner as `scripts/train.py` (default PPO config: 24 steps per env, 5 epochs x 4
 mini-batches), runs `--warmup` iterations (CUDA graph capture, allocator warm-up), then times
-`--iterations` more with the device synchronized at both ends.
+`--iterations` more with the device synchronized at both ends. Each row says whether the env's step
+ran as CUDA graphs (`cuda_graphs`: false on the CPU, or after a failed capture).
 """
 
 from __future__ import annotations
@@ -24,19 +27,37 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import train  # noqa: E402  (scripts/train.py: the runner a training run uses)
 
 
-def bench(num_envs: int, device: str, iterations: int, warmup: int) -> dict:
+def bench(
+    num_envs: int,
+    device: str,
+    iterations: int,
+    warmup: int,
+    stage: str = "controller",
+    controller: str | None = None,
+) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        a = train.parse_args(["--device", device, "--num-envs", str(num_envs), "--no-progress"])
+        args = ["--device", device, "--num-envs", str(num_envs), "--no-progress", "--stage", stage]
+        a = train.parse_args(args + (["--controller", controller] if controller else []))
         a.save_interval = 10**9  # no checkpoint inside the timed window
-        runner, env = train.build_controller(device, num_envs, a, Path(tmp))
+        if stage == "planner":
+            from helom.envs.planner_train import build_planner
+
+            runner, env = build_planner(device, num_envs, a, Path(tmp))
+            sim = env.inner.sim
+        else:
+            runner, env = train.build_controller(device, num_envs, a, Path(tmp))
+            sim = env.sim
         runner.learn(warmup)
-        wp.synchronize_device(env.sim.device)
+        wp.synchronize_device(sim.device)
         steps0, t0 = runner.total_env_steps, time.perf_counter()
         runner.learn(iterations)
-        wp.synchronize_device(env.sim.device)
+        wp.synchronize_device(sim.device)
         dt = time.perf_counter() - t0
         steps = runner.total_env_steps - steps0
+        used_graphs = bool(env._use_graph)  # False after a failed capture (PlannerEnv falls back)
     return {
+        "stage": stage,
+        "cuda_graphs": used_graphs,
         "num_envs": num_envs,
         "device": device,
         "iterations": iterations,
@@ -45,17 +66,21 @@ def bench(num_envs: int, device: str, iterations: int, warmup: int) -> dict:
     }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--stage", choices=["controller", "planner"], default="controller")
+    p.add_argument("--controller", default=None, help="planner stage: the frozen controller (as train.py)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--num-envs", type=int, nargs="+", default=[16])
     p.add_argument("--iterations", type=int, default=None, help="timed iterations (cpu 2, cuda 20)")
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--out", default=None, help="append one JSON line per size here")
-    a = p.parse_args()
+    a = p.parse_args(argv)
+    if a.stage == "planner" and a.controller is None:
+        p.error("--stage planner needs --controller (an exported controller policy.pt or checkpoint)")
     iterations = a.iterations or (2 if a.device == "cpu" else 20)
     for n in a.num_envs:
-        r = bench(n, a.device, iterations, a.warmup)
+        r = bench(n, a.device, iterations, a.warmup, a.stage, a.controller)
         r.update(date=date.today().isoformat(), torch=torch.__version__)
         if a.device != "cpu":
             r["gpu"] = torch.cuda.get_device_name(0)
