@@ -255,6 +255,15 @@ def planner_command(
         command_out[worldid, sep_right_col] = mid - half
 
 
+@wp.func
+def object_contact_friction(mu: float, mu_ground: float, average: int) -> float:
+    """Friction the object geoms carry: mu ("max": MuJoCo combines it with the ground's by max), or
+    the object-ground contact's (mu + mu_ground) / 2 ("average", the geoms having priority)."""
+    if average != 0:
+        return 0.5 * (mu + mu_ground)
+    return mu
+
+
 @wp.kernel
 def sample_primitive_object(
     # Model:
@@ -356,9 +365,7 @@ def sample_primitive_object(
     geom_rbound_out[worldid, box_geom] = wp.length(box_size)
     geom_rbound_out[worldid, cylinder_geom] = wp.sqrt(cyl_size[0] * cyl_size[0] + cyl_size[1] * cyl_size[1])
 
-    mu_contact = mu  # of the object geoms ("max": MuJoCo combines it with the ground's by max)
-    if friction_average != 0:
-        mu_contact = 0.5 * (mu + mu_ground)
+    mu_contact = object_contact_friction(mu, mu_ground, friction_average)
     for g in range(3):
         gid = box_geom
         val = mu_contact
@@ -424,9 +431,7 @@ def sample_object_friction(
     rng_counter_out[worldid] = rng_counter_out[worldid] + 1
     mu = wp.randf(rng, friction_range[0], friction_range[1])
     mu_ground = wp.randf(rng, ground_friction_range[0], ground_friction_range[1])
-    mu_contact = mu
-    if friction_average != 0:
-        mu_contact = 0.5 * (mu + mu_ground)
+    mu_contact = object_contact_friction(mu, mu_ground, friction_average)
     for i in range(object_geom.shape[0]):
         g = object_geom[i]
         f = geom_friction_out[worldid, g]
@@ -850,7 +855,13 @@ class PlannerEnv:
             apply_object_batch(
                 sim.m,
                 object_batch_arrays(
-                    params, mjm, self.object_body, self.box_geom, self.cylinder_geom, self.ground_geom
+                    params,
+                    mjm,
+                    self.object_body,
+                    self.box_geom,
+                    self.cylinder_geom,
+                    self.ground_geom,
+                    friction_average=bool(self._friction_average),
                 ),
             )
             self.world_subtree_base = float(mjm.body_subtreemass[0] - mjm.body_mass[self.object_body])

@@ -173,21 +173,24 @@ def setup_scenarios(env, scenarios: list[Scenario]) -> None:
         mass = np.array([s.mass for s in scenarios], np.float64)
         com = np.array([s.com for s in scenarios], np.float64)
         friction = np.array([s.friction for s in scenarios], np.float64)
-        ground = np.array([s.ground_friction for s in scenarios], np.float64)
-        # The object geoms carry the contact's coefficient (PlannerEnvConfig.friction_combine).
-        contact = 0.5 * (friction + ground) if env._friction_average else friction
         params = ObjectParams(
             type=types,
             size=size,
             mass=mass,
-            friction=contact,
-            ground_friction=ground,
+            friction=friction,
+            ground_friction=np.array([s.ground_friction for s in scenarios], np.float64),
             com_offset=com,
             inertia=shape_inertia(types, mass, size),
             restitution=np.zeros(n),
         )
         arrays = object_batch_arrays(
-            params, mjm, env.object_body, env.box_geom, env.cylinder_geom, env.ground_geom
+            params,
+            mjm,
+            env.object_body,
+            env.box_geom,
+            env.cylinder_geom,
+            env.ground_geom,
+            friction_average=bool(env._friction_average),
         )
         apply_object_batch(sim.m, arrays)
         env.object_type.assign(types)

@@ -109,8 +109,12 @@ def object_batch_arrays(
     cylinder_geom_id: int,
     ground_geom_id: int | None = None,
     unused_size: float = 1e-3,
+    friction_average: bool = False,
 ) -> dict[str, np.ndarray]:
-    """Per-world model arrays for `params` (see the module docstring for the exact layout)."""
+    """Per-world model arrays for `params` (see the module docstring for the exact layout).
+
+    friction_average: the object geoms get (friction + ground_friction) / 2, the contact's coefficient
+    under PhysX's rule (PlannerEnvConfig.friction_combine = "average", which also raises their priority)."""
     _check_ids(mjm, body_id, box_geom_id, cylinder_geom_id, ground_geom_id)
     n = params.nworld
     is_cyl = params.type == CYLINDER
@@ -138,8 +142,11 @@ def object_batch_arrays(
         geom_rbound[:, gid] = rb
 
     geom_friction = _tile(mjm.geom_friction, n)
-    geom_friction[:, box_geom_id, 0] = params.friction
-    geom_friction[:, cylinder_geom_id, 0] = params.friction
+    mu = np.asarray(params.friction, dtype=np.float64)
+    if friction_average:
+        mu = 0.5 * (mu + np.asarray(params.ground_friction, dtype=np.float64))
+    geom_friction[:, box_geom_id, 0] = mu
+    geom_friction[:, cylinder_geom_id, 0] = mu
     if ground_geom_id is not None:
         geom_friction[:, ground_geom_id, 0] = params.ground_friction
 

@@ -111,3 +111,16 @@ def test_bad_ids_named():
     mjm, p, (body, gbox, gcyl, ground), _ = _arrays(n=2)
     with pytest.raises(ObjectSceneError, match="box_geom_id"):
         object_batch_arrays(p, mjm, body, gcyl, gcyl)
+
+
+def test_friction_average_gives_the_object_geoms_the_contact_coefficient():
+    mjm, p, ids, plain = _arrays()
+    avg = object_batch_arrays(p, mjm, *ids, friction_average=True)
+    _, box, cyl, ground = ids
+    for g in (box, cyl):
+        np.testing.assert_allclose(plain["geom_friction"][:, g, 0], p.friction)
+        np.testing.assert_allclose(avg["geom_friction"][:, g, 0], 0.5 * (p.friction + p.ground_friction))
+    np.testing.assert_allclose(avg["geom_friction"][:, ground, 0], p.ground_friction)
+    for k in plain:  # nothing else changes
+        if k != "geom_friction":
+            np.testing.assert_array_equal(avg[k], plain[k])
