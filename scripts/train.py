@@ -136,6 +136,7 @@ def main_distributed(
         ctx = init_distributed(device)
     except RuntimeError as e:
         sys.exit(f"error: {e}")
+    ok = False
     try:
         if num_envs % ctx.world_size:
             sys.exit(f"error: --num-envs {num_envs} is not divisible by the {ctx.world_size} ranks")
@@ -169,8 +170,9 @@ def main_distributed(
             paths = runner.export(log_dir / "export")
             print("exported:", ", ".join(str(p) for p in paths.values()))
             print(f"training curves: {log_dir / 'training_curves.png'}")
+        ok = True
     finally:
-        teardown()
+        teardown(synchronize=ok)
 
 
 def snapshot_exporter(runner, directory: Path):

@@ -205,10 +205,18 @@ def init_distributed(device: str = "cpu", timeout_s: float = 1800.0) -> Distribu
     return DistributedContext(rank, local_rank, world_size, backend, dev)
 
 
-def teardown() -> None:
-    """Leave the process group (no-op when none was joined)."""
-    if dist.is_available() and dist.is_initialized():
-        dist.destroy_process_group()
+def teardown(synchronize: bool = True) -> None:
+    """Leave the process group (no-op when none was joined).
+
+    synchronize: wait at a barrier first, so that no rank closes its connections while another is still
+    finishing (rank 0 writes checkpoints and exports after the last collective; a peer that destroys its
+    gloo group meanwhile can abort with "terminate called without an active exception"). Pass False on an
+    error path, where the other ranks may never reach the barrier."""
+    if not (dist.is_available() and dist.is_initialized()):
+        return
+    if synchronize:
+        dist.barrier()
+    dist.destroy_process_group()
 
 
 # ------------------------------------------------------------------------------------------- runner

@@ -55,7 +55,7 @@ def _worker(rank: int, port: int, out: str) -> None:
     os.environ.update(RANK=str(rank), LOCAL_RANK=str(rank), WORLD_SIZE=str(WORLD), MASTER_PORT=str(port))
     torch.set_num_threads(1)
     ctx = init_distributed("cpu", timeout_s=120)
-    results = {}
+    results, ok = {}, False
     try:
         for stage in ("controller", "planner"):
             runner = _runner(stage, rank_seed(0, rank), Path(out) / f"{stage}_logs_rank{rank}")
@@ -71,8 +71,9 @@ def _worker(rank: int, port: int, out: str) -> None:
                 "metrics": metrics,
                 "env_p": runner.env.p.clone(),
             }
+        ok = True
     finally:
-        teardown()
+        teardown(synchronize=ok)
     torch.save(results, Path(out) / f"rank{rank}.pt")
 
 
