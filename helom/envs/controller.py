@@ -148,6 +148,7 @@ class ControllerEnv:
             self.action = wp.zeros((n, self.num_actions), dtype=float)
             self.last_action = wp.zeros((n, self.num_actions), dtype=float)
             self.episode_step = wp.zeros(n, dtype=int)
+            self.episode_start = wp.zeros(n, dtype=int)  # episode_step at the episode's start (stagger)
             self.finished_sum = wp.zeros((n, len(REWARD_TERMS)), dtype=float)
             self.finished_len = wp.zeros(n, dtype=int)
             self.init_counter = wp.zeros(n, dtype=int)
@@ -232,6 +233,10 @@ class ControllerEnv:
             mask = self.termination.done
             mask.fill_(1)
             self._reset_worlds(mask)
+            # New episodes: the time-limit counter and the previous action (an observation) start over.
+            self.episode_step.zero_()
+            self.episode_start.zero_()
+            self.last_action.zero_()
             if not self.cfg.external_commands:
                 self.commands.resample(mask)
             self._observe()
@@ -243,6 +248,7 @@ class ControllerEnv:
                 0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32
             )
             wp.to_torch(self.episode_step).copy_(start)
+            wp.to_torch(self.episode_start).copy_(start)
         return self._obs_dict()
 
     def step(self, actions: torch.Tensor):
@@ -301,7 +307,13 @@ class ControllerEnv:
             K.finish_episodes,
             dim=n,
             inputs=[done, self.reward.episode_sum],
-            outputs=[self.episode_step, self.finished_sum, self.finished_len, self.last_action],
+            outputs=[
+                self.episode_step,
+                self.episode_start,
+                self.finished_sum,
+                self.finished_len,
+                self.last_action,
+            ],
         )
         self._reset_worlds(done)
         if not self.cfg.external_commands:
@@ -387,6 +399,9 @@ class ControllerEnv:
 
     def load_state_dict(self, state: dict) -> None:
         for k, a in self._state_arrays().items():
+            if k == "episode_start" and k not in state:  # checkpoints written before it existed
+                wp.to_torch(a).zero_()
+                continue
             wp.to_torch(a).copy_(state[k])
 
     def _state_arrays(self) -> dict[str, wp.array]:
@@ -398,6 +413,7 @@ class ControllerEnv:
             "qacc_warmstart": d.qacc_warmstart,
             "last_action": self.last_action,
             "episode_step": self.episode_step,
+            "episode_start": self.episode_start,
             "init_counter": self.init_counter,
             "command": self.commands.command,
             "command_timer": self.commands.timer,

@@ -45,6 +45,7 @@ def finish_episodes(
     episode_sum_in: wp.array2d[float],
     # Data out:
     episode_step_out: wp.array[int],
+    episode_start_out: wp.array[int],
     finished_sum_out: wp.array2d[float],
     finished_len_out: wp.array[int],
     last_action_out: wp.array2d[float],
@@ -52,7 +53,9 @@ def finish_episodes(
     """For worlds that just finished: keep their episode sums and length for logging, clear the rest.
 
     `finished_len_out` is 0 for worlds that did not finish this step, so a logger can average the
-    finished episodes with one masked reduction on the device.
+    finished episodes with one masked reduction on the device. The length is the steps actually
+    taken: `episode_step - episode_start`, where `episode_start` is the time-limit counter's value
+    when the episode began (non-zero only for the staggered first episodes; read, then cleared).
     """
     worldid = wp.tid()
     if done_in[worldid] == 0:
@@ -60,8 +63,9 @@ def finish_episodes(
         return
     for k in range(episode_sum_in.shape[1]):
         finished_sum_out[worldid, k] = episode_sum_in[worldid, k]
-    finished_len_out[worldid] = episode_step_out[worldid]
+    finished_len_out[worldid] = episode_step_out[worldid] - episode_start_out[worldid]
     episode_step_out[worldid] = 0
+    episode_start_out[worldid] = 0
     for i in range(last_action_out.shape[1]):
         last_action_out[worldid, i] = 0.0
 

@@ -1,5 +1,7 @@
 """Controller task on Warp's CPU device: observation layout, rewards, resets, exact state restore."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -55,11 +57,40 @@ def test_fall_terminates_and_resets(env):
     total, count = extras["episode_sums"]["r_orientation"]
     assert float(count) == 1
     # the logged value is world 1's episode sum per second of its (one-step) episode
+    # the finished episode is one step long and its terms sum to the reward that step returned
+    assert int(env.finished_len_t[1]) == 1
+    torch.testing.assert_close(env.finished_sum_t[1].sum(), rew[1], atol=1e-6, rtol=1e-5)
     col = REWARD_TERMS.index("r_orientation")
-    expected = env.finished_sum_t[1, col] / (env.finished_len_t[1].float() * env.dt)
-    torch.testing.assert_close(total, expected)
+    torch.testing.assert_close(total, env.finished_sum_t[1, col] / env.dt)
     assert env.sim.t.qpos[1, 2] > 0.15  # reset to the home height
     assert env.episode_step.numpy()[1] == 0
+
+
+def test_reset_starts_fresh_episodes_after_steps():
+    """reset() after some steps: zero previous action in the observation, the time limit counted anew
+    (no time-out one step later), and a staggered first episode logs only the steps it took."""
+    cfg = ControllerEnvConfig(num_envs=2, seed=5, stagger_episodes=False)
+    cfg.termination = dataclasses.replace(cfg.termination, max_episode_steps=4)
+    e = ControllerEnv(cfg)
+    e.reset()
+    for _ in range(3):
+        e.step(torch.full((2, 18), 0.2))
+    obs = e.reset()
+    assert torch.all(obs["policy"][:, 42:60] == 0)
+    for k in range(3):
+        _, _, done, extras = e.step(torch.zeros(2, 18))
+        assert not done.any(), f"time-out {k + 1} steps after reset()"
+    _, _, done, extras = e.step(torch.zeros(2, 18))
+    assert done.all() and extras["time_outs"].all() and e.finished_len_t.tolist() == [4, 4]
+
+    staggered = ControllerEnv(ControllerEnvConfig(num_envs=2, seed=5))
+    staggered.reset()
+    start = staggered.episode_step.numpy().copy()
+    assert start.any()  # the first episodes start part-way through the time limit
+    staggered.sim.t.qpos[:, 2] = 0.05  # both fall on the first step
+    _, rew, done, _ = staggered.step(torch.zeros(2, 18))
+    assert done.all() and staggered.finished_len_t.tolist() == [1, 1]
+    torch.testing.assert_close(staggered.finished_sum_t.sum(1), rew, atol=1e-6, rtol=1e-5)
 
 
 def test_state_dict_round_trip(env):
