@@ -55,12 +55,15 @@ def bench(
         dt = time.perf_counter() - t0
         steps = runner.total_env_steps - steps0
         used_graphs = bool(env._use_graph)  # False after a failed capture (PlannerEnv falls back)
+        steps_per_env = runner.cfg.num_steps_per_env
     return {
         "stage": stage,
         "cuda_graphs": used_graphs,
         "num_envs": num_envs,
         "device": device,
         "iterations": iterations,
+        "steps_per_env": steps_per_env,
+        "env_steps": steps,
         "seconds_per_iteration": dt / iterations,
         "train_env_steps_per_s": steps / dt,
     }

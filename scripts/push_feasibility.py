@@ -44,6 +44,22 @@ class ConstantCommand:
         return self.action.to(obs.device).expand(obs.shape[0], -1).clone()
 
 
+def object_ground_friction(env) -> np.ndarray:
+    """Per world, the sliding friction MuJoCo uses in the object-ground contacts now (mean over the
+    contacts; NaN where the object does not touch the ground): the coefficient the push really met."""
+    d = env.inner.sim.d
+    n = int(d.nacon.numpy()[0])
+    geom, world = d.contact.geom.numpy()[:n], d.contact.worldid.numpy()[:n]
+    fric = d.contact.friction.numpy()[:n, 0]
+    on_ground = np.isin(geom, env.object_geoms).any(1) & (geom == env.ground_geom).any(1)
+    out = np.full(env.num_envs, np.nan)
+    for w in range(env.num_envs):
+        sel = on_ground & (world == w)
+        if sel.any():
+            out[w] = float(fric[sel].mean())
+    return out
+
+
 def run(controller: str, device: str, vx: float, seconds: float, combine: str, seed: int = 0) -> list[dict]:
     from helom.envs.planner_train import load_frozen_policy
 
@@ -57,22 +73,22 @@ def run(controller: str, device: str, vx: float, seconds: float, combine: str, s
             f"push_feasibility: --vx {vx} outside the controller's range {env.command_high[0]} m/s"
         )
     recs = run_push(env, ConstantCommand(env, cmd), list(SCENARIOS), seconds, progress_bar=False)
+    mus = object_ground_friction(env)
     rows = []
-    for s, r in zip(SCENARIOS, recs, strict=True):
+    for s, r, mu in zip(SCENARIOS, recs, mus, strict=True):
         obj, base = r.object_xy, r.base_xy
-        mu = (
-            0.5 * (s.friction + s.ground_friction)
-            if combine == "average"
-            else max(s.friction, s.ground_friction)
-        )
         rows.append(
             {
                 "object": s.name,
                 "what": s.title,
                 "mass_kg": s.mass,
-                "contact_friction": mu,
+                "object_friction": s.friction,
+                "ground_friction": s.ground_friction,
+                "contact_friction": None if np.isnan(mu) else float(mu),
                 "object_moved_m": float(np.linalg.norm(obj[-1] - obj[0])),
                 "robot_moved_m": float(np.linalg.norm(base[-1] - base[0])),
+                # signed, along the command (+x of the world: the robot starts facing +x)
+                "robot_forward_m": float(base[-1][0] - base[0][0]),
             }
         )
     return rows
@@ -95,8 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     for combine in a.friction_combine:
         results[combine] = run(a.controller, a.device, a.vx, a.seconds, combine)
         for r in results[combine]:
+            mu = float("nan") if r["contact_friction"] is None else r["contact_friction"]
             print(
-                f"{combine:8s} {r['object']:9s} {r['what']:26s} {r['contact_friction']:10.2f} "
+                f"{combine:8s} {r['object']:9s} {r['what']:26s} {mu:10.2f} "
                 f"{r['object_moved_m']:10.3f} m {r['robot_moved_m']:9.3f} m"
             )
     if a.out is not None:

@@ -19,7 +19,12 @@ def test_bench_train_stage(stage, tmp_path, capsys):
     bench_train.main(args)
     row = json.loads(out.read_text().splitlines()[-1])
     assert row["stage"] == stage and row["cuda_graphs"] is False and row["num_envs"] == 2
-    assert row["train_env_steps_per_s"] > 0 and row["iterations"] == 1
+    assert row["iterations"] == 1 and row["steps_per_env"] > 0
+    # the timed window counted exactly the steps of its iteration(s), all envs
+    assert row["env_steps"] == 2 * row["steps_per_env"] * 1
+    assert row["train_env_steps_per_s"] == pytest.approx(
+        row["env_steps"] / (row["seconds_per_iteration"] * 1)
+    )
 
 
 def test_planner_stage_needs_a_controller():

@@ -19,6 +19,7 @@ import torch
 from helom.figures.checkpoints import CONTROLLER, UntrainedPlanner
 from helom.figures.common import CONTROLLER_ACNET_ALL, CONTROLLER_HYBRID, rel
 from helom.figures.runner import main
+from helom.figures.sim2real import DEFAULT_BAM
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
 TINY = ["--size", "width=64", "height=48", "push_seconds=0.3", "walk_seconds=0.4", "table1_seconds=0.3"]
@@ -160,7 +161,8 @@ def test_controller_table2_sim2real(tmp_path):
             want = f"not available: no checkpoint at {rel(default)}"
             assert all(r[col].startswith(want) for r in t2["rows"]), col
     assert "NOMINAL simulator" in (tmp_path / "table2.md").read_text()
-    if parts["sim2real"]["status"] == "made":
+    if DEFAULT_BAM.is_file():  # the shared real data is here (it is on the CI machine): must be made
+        assert parts["sim2real"]["status"] == "made", parts["sim2real"]
         s2r = _sidecar(tmp_path, "sim2real_gap")
         assert (tmp_path / "sim2real_gap.png").is_file() and s2r["source"]["sha256"]
         assert math.isfinite(s2r["result"]["gap_before_rad"])

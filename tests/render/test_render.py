@@ -73,7 +73,13 @@ def test_save_png_video_and_tile(tmp_path):
     gif = save_video(tmp_path / "a.gif", frames, fps=10)
     assert Image.open(gif).n_frames == 4
     mp4 = save_video(tmp_path / "a.mp4", frames, fps=10)
-    assert mp4.stat().st_size > 0 and mp4.suffix in (".mp4", ".gif")
+    assert mp4.suffix == ".mp4"  # imageio-ffmpeg is a pinned dependency: no GIF fallback here
+    import imageio.v2 as imageio
+
+    reader = imageio.get_reader(mp4, format="FFMPEG")
+    assert reader.count_frames() == 4 and reader.get_meta_data()["fps"] == 10.0
+    assert reader.get_data(0).shape == (22, 30, 3)  # the odd height padded by one edge row for yuv420p
+    reader.close()
     grid = tile_frames(frames, ncol=2, pad=2)
     assert grid.shape == (2 * 21 + 2, 2 * 30 + 2, 3)
     with pytest.raises(ValueError, match="uint8"):

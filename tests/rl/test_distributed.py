@@ -137,10 +137,8 @@ def test_train_script_controller_on_two_ranks(tmp_path):
         sys.executable,
         "-m",
         "torch.distributed.run",
-        "--nnodes=1",
+        "--standalone",  # rendezvous on a port the launcher picks itself (no free-port race)
         f"--nproc-per-node={WORLD}",
-        "--master-addr=127.0.0.1",
-        f"--master-port={_free_port()}",
         "scripts/train.py",
         "--distributed",
         "--device=cpu",

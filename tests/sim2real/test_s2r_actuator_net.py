@@ -33,6 +33,10 @@ def test_net_beats_ideal_pd(tmp_path):
     tm = an.NetTorqueModel(net, hdt, m.opt.timestep, r.q[0], np.zeros(1), r.q_cmd[0])
     q = replay(m, r, torque_model=tm)
     assert np.isfinite(q).all()
+    # and the replay it drives follows the recording more closely than the ideal servo's replay
+    q_pd = replay(m, r)
+    err = lambda a: float(np.sqrt(np.mean((a - r.q) ** 2)))  # noqa: E731
+    assert err(q) < 0.5 * err(q_pd), (err(q), err(q_pd))  # 0.095 vs 0.375 rad when written
     # the numpy evaluation used by the replay is the torch network
     x = data_te.x[:5]
     with torch.no_grad():

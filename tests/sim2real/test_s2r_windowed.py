@@ -55,7 +55,9 @@ def soft_walk(tmp_path_factory):
     return load_recording(whole)
 
 
-def test_windowed_score_finds_hidden_softer_servo(soft_walk):
+def test_windowed_score_separates_truth_from_nominal(soft_walk):
+    """The scoring alone, given the truth model as the "updated" one (the workflow never sees it: its own
+    naming of this effect is tested in test_s2r_whole_robot_fit.py)."""
     rec = soft_walk
     models = _Models(rec.joint_names)
     truth = {j: {"gain_mismatch": {"kp_scale": KP_SCALE, "kd_scale": 1.0}} for j in rec.joint_names}

@@ -31,7 +31,8 @@ def test_names_hidden_effect(tmp_path, case):
     names = CASES[case]
     truth, rep = _run(tmp_path, names, seed=100 + list(CASES).index(case))
     named = [e["name"] for e in rep["effects"]]
-    assert set(names) <= set(named) and len(named) <= len(names) + 1, (truth, rep["effects"])
+    # exactly the hidden effect(s): a more flexible extra one must not get in by overfitting
+    assert sorted(named) == sorted(names), (truth, rep["effects"])
     if len(names) == 1:
         assert named[0] == names[0]
     assert rep["gap_after"] <= 0.3 * rep["gap_before"], (rep["gap_before"], rep["gap_after"])
