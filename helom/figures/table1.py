@@ -74,11 +74,12 @@ def make(ctx: Context) -> dict:
             **res,  # incl. friction_combine: each planner runs under its training physics
         }
 
-    size_note = (
-        f"Quick run: {episodes} episodes per method (the paper: 1000)."
-        if ctx.quick or episodes != 1000
-        else "1000 episodes per method, as the paper."
-    )
+    if ctx.quick:
+        size_note = f"Quick run: {episodes} episodes per method (the paper: 1000)."
+    elif episodes != 1000:
+        size_note = f"Reduced run: {episodes} episodes per method (the paper: 1000)."
+    else:
+        size_note = "1000 episodes per method, as the paper."
     notes = [
         size_note,
         f"Simulation (mujoco_warp, device {ctx.device}), evaluation seed {ctx.seed}, every method on the "

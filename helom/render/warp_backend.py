@@ -4,7 +4,7 @@ Frames of a rollout are rendered as worlds of one batch: `chunk` qpos rows go in
 kinematics pass places every geom, the scene BVH is refitted and all worlds render in one launch.
 It needs a camera in the model (MJCF `<camera>`); a `<light>` gives shading (without one only the
 headlight-style ambient term lights the scene). On the CPU device the first call compiles the
-kernels (tens of seconds, cached in ~/.cache/warp); after that a 320x240 frame is ~0.1 s.
+kernels (cached in ~/.cache/warp); helom/render/README.md gives the measured compile and frame times.
 """
 
 from __future__ import annotations

@@ -16,10 +16,11 @@ servo, latency, transmission, motor friction), while link-side differences from 
 beyond the sensor (extra joint damping or friction on the link side) go into the load.
 
 Why not MuJoCo inverse dynamics of the nominal model (`mj_inverse`): its soft contacts turn the
-finite-difference accelerations of a 50 Hz log into contact forces of 10^4 N on a 20 kg robot, and
-the ground reaction shared by several stance feet is not determined by the kinematics (a
-least-squares split over the feet in contact fitting the base's equations gave joint torques off
-by 5-200 Nm on a log of the nominal model itself, where the drive torques were 4-12 Nm RMS).
+finite-difference accelerations of a 50 Hz log into base residual forces of 8.5e3-3.7e4 N RMS on
+a 20 kg robot (198 N), and the ground reaction shared by several stance feet is not determined by
+the kinematics (a least-squares split over the feet in contact fitting the base's equations gave
+joint torques off by 5-220 Nm RMS on a 4 s log of the nominal model itself, where the drive torques
+were 4-13 Nm RMS; docs/STANDIN.md).
 Whole-robot logs without `tau` keep the old per-joint path (no load), with a note.
 """
 
