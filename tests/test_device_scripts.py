@@ -47,3 +47,42 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     log = (tmp_path / "runs/ctl/train.log").read_text()
     assert "resumed from" in log and "at iteration 2" in log
+
+    # A bare machine (no run of that NAME) with a light checkpoint carried in: continues from it.
+    env2 = {**env, "RUNS_ROOT": str(tmp_path / "runs2"), "RESUME_ROOT": str(tmp_path / "x")}
+    cmd[-1] = args.replace("--iterations 2", "--iterations 3")
+    r = subprocess.run(cmd, cwd=ROOT, env=env2, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"ctl: continues {tmp_path / 'x/ctl/model_light.pt'}" in r.stdout
+    log = (tmp_path / "runs2/ctl/train.log").read_text()
+    assert "resumed from" in log and "at iteration 2" in log
+    assert (tmp_path / "runs2/ctl/model_3.pt").is_file()
+
+
+def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
+    src, dst, out = tmp_path / "src", tmp_path / "cache", tmp_path / "out"
+    for d in (src, out):
+        d.mkdir()
+    (src / "wp_module_abc").mkdir()
+    (src / "wp_module_abc" / "module.cubin").write_bytes(b"\x7fELF" + bytes(100))
+    with tarfile.open(tmp_path / "in.tar.gz", "w:gz") as t:
+        t.add(src / "wp_module_abc", arcname="wp_module_abc")
+    env = {
+        **os.environ,
+        "OUT": str(out),
+        "WARP_CACHE_PATH": str(dst),
+        "WARP_CACHE_IN": str(tmp_path / "in.tar.gz"),
+    }
+    script = "source scripts/device/env.sh && save_warp_cache"
+    r = subprocess.run(["bash", "-c", script], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (dst / "wp_module_abc" / "module.cubin").read_bytes() == b"\x7fELF" + bytes(100)
+    assert (dst / ".from-carry").is_file() and "unpacked" in r.stdout
+    with tarfile.open(out / "warp_cache.tar.gz") as t:
+        names = set(t.getnames())
+    assert "./wp_module_abc/module.cubin" in names and "./.from-carry" not in names
+    # over the size limit: nothing is returned (the device tool would drop a file over 16 MB)
+    (out / "warp_cache.tar.gz").unlink()
+    env["WARP_CACHE_MAX_BYTES"] = "10"
+    r = subprocess.run(["bash", "-c", script], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "not returned" in r.stdout and not (out / "warp_cache.tar.gz").exists()

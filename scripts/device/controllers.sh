@@ -6,7 +6,7 @@
 # committed controller. Small outputs come back in $OUT/misc.tar.gz.
 #   MINUTES=7 bash scripts/device/controllers.sh
 set -uo pipefail
-export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
+source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 P0=assets/checkpoints/controller/policy.pt
 rm -rf /tmp/misc; mkdir -p /tmp/misc
 if [ -n "${BENCH:-}" ]; then  # alone on the GPU, before the runs (its mujoco_warp compile is theirs too)
@@ -37,4 +37,5 @@ for name in controller controller_tight; do
 done
 cp /tmp/misc/eval_tracking_*.json /tmp/runs/ 2>/dev/null  # for planners.sh to pick the better one
 tar -czf "$OUT/misc.tar.gz" -C /tmp misc
+save_warp_cache
 ls -la "$OUT"

@@ -5,7 +5,7 @@
 # the hybrid and network-only controllers continued from the picked controller (issue 4, part 6).
 #   MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
 set -uo pipefail
-export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
+source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 R=/tmp/runs
 # The controller: CONTROLLER if given, else the run of controllers.sh whose Table II errors, each divided
 # by the paper's, sum lowest.
@@ -61,4 +61,5 @@ timeout "${EVAL_ROBUST_S:-60}" "${ev[@]}" --disturb --ood heavy large --out $E/e
 pack
 timeout "${EVAL_IRREGULAR_S:-40}" "${ev[@]}" --ood irregular --out $E/eval_push_irregular.json 2>&1 | tee $E/eval_push_irregular.log | tail -4
 pack
+save_warp_cache
 ls -la "$OUT"

@@ -2,11 +2,12 @@
 # On the GPU machine (after .device/c2/recv.sh): several training runs side by side on one GPU, each
 # within a wall-time budget, each packed into one archive under $OUT (the device tool brings back at
 # most 8 files). Runs live in /tmp/runs/NAME (kept while the machine stays warm; a rerun of the same
-# NAME resumes from its newest checkpoint).
+# NAME resumes from its newest checkpoint; a run with none there continues $RESUME_ROOT/NAME/model_light.pt
+# if that was carried in: default .device/resume, light checkpoints of an earlier session).
 #   MINUTES=8 bash scripts/device/runs.sh controller "--num-envs 4096 --iterations 3000 --seed 1" \
 #                                         planner "--stage planner --controller ... --seed 1"
 set -uo pipefail
-export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
+source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 RUNS=${RUNS_ROOT:-/tmp/runs} PACK=${PACK_ROOT:-/tmp/pack}
 names=()
 while [ $# -ge 2 ]; do
@@ -14,6 +15,10 @@ while [ $# -ge 2 ]; do
   run=$RUNS/$name; mkdir -p "$run"
   resume=""
   last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
+  seed_ckpt=${RESUME_ROOT:-.device/resume}/$name/model_light.pt  # carried from an earlier session
+  if [ -z "$last" ] && [ -f "$seed_ckpt" ]; then
+    cp "$seed_ckpt" "$run/model_light.pt" && last=$run/model_light.pt && echo "$name: continues $seed_ckpt"
+  fi
   [ -n "$last" ] && resume="--resume $last"
   # shellcheck disable=SC2086  # args is a word list on purpose
   python scripts/train.py --device "${DEVICE:-cuda}" --max-minutes "${MINUTES:-8}" --save-interval "${CHUNK:-50}" \

@@ -3,7 +3,7 @@
 # /tmp/runs (survives between calls while the machine stays warm) and copy the newest results to $OUT.
 #   MINUTES=7 ITERS=3000 NUM_ENVS=4096 bash scripts/device/train_controller.sh
 set -uo pipefail
-export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:${PYTHONPATH:-}
+source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 RUN=/tmp/runs/controller; mkdir -p "$RUN"
 RESUME=""
 last=$(ls -t "$RUN"/model_*.pt 2>/dev/null | head -1)
@@ -17,4 +17,5 @@ python scripts/device/light_checkpoint.py "$last" "$OUT/model_light.pt"  # under
 cp "${last%.pt}.json" "$OUT/model.json"
 cp "$RUN/training_curves.png" "$RUN/train.log" "$OUT/"
 cp "$RUN/export/policy.pt" "$RUN/export/policy.json" "$OUT/export/"
+save_warp_cache
 ls -la "$OUT" "$OUT/export"
