@@ -233,10 +233,12 @@ class ControllerEnv:
             mask = self.termination.done
             mask.fill_(1)
             self._reset_worlds(mask)
-            # New episodes: the time-limit counter and the previous action (an observation) start over.
+            # New episodes: the time-limit counter, the command-resample timer and the previous action
+            # (an observation) start over, as they do for a world reset inside step().
             self.episode_step.zero_()
             self.episode_start.zero_()
             self.last_action.zero_()
+            self.commands.timer.zero_()
             if not self.cfg.external_commands:
                 self.commands.resample(mask)
             self._observe()

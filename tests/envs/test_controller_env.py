@@ -77,6 +77,7 @@ def test_reset_starts_fresh_episodes_after_steps():
         e.step(torch.full((2, 18), 0.2))
     obs = e.reset()
     assert torch.all(obs["policy"][:, 42:60] == 0)
+    assert not e.commands.timer.numpy().any()  # commands are held for resample_steps from here
     for k in range(3):
         _, _, done, extras = e.step(torch.zeros(2, 18))
         assert not done.any(), f"time-out {k + 1} steps after reset()"
