@@ -214,7 +214,7 @@ def make(ctx: Context) -> dict:
         )
     sizes = (
         f"{n} envs, {s.tracking_seconds:g} s per row, command redrawn every {s.tracking_hold:g} s, "
-        f"errors after a {s.tracking_settle:g} s settle"
+        f"an env's errors counted once it has held its command {s.tracking_settle:g} s"
     )
     standin_args = ", ".join(f"{k}={v!r}" for k, v in STANDIN.items())
     curve = (
@@ -236,7 +236,7 @@ def make(ctx: Context) -> dict:
         "reference of the gap.",
         f"Every column: domain randomization off, a fresh env with seed {ctx.seed} (the same command "
         f"draws); {'quick run: ' if ctx.quick else ''}{sizes}. Errors count only while an env is up; a "
-        "fallen env restarts and keeps counting.",
+        "fallen env restarts and counts again after the same settle.",
     ]
     for c in CONTROLLERS:
         rec = controllers[c.key]
