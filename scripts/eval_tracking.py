@@ -94,11 +94,10 @@ def evaluate_row(
         actions = driver.act(obs["policy"], done)
         obs, _, done, _ = env.step(actions)
         ok = (held >= settle_steps) & ~done
-        if bool(ok.any()):
-            for col in cols:
-                cmd = env.commands.command_torch[:, col]
-                errors.append((cmd - measured(env, col))[ok].cpu())
-                commands.append((cmd - float(default[col]) if mode == "offset" else cmd)[ok].cpu())
+        for col in cols:
+            cmd = env.commands.command_torch[:, col]
+            errors.append((cmd - measured(env, col))[ok].cpu())
+            commands.append((cmd - float(default[col]) if mode == "offset" else cmd)[ok].cpu())
     if commands_out is not None:
         commands_out.append(torch.cat(commands).numpy())
     return torch.cat(errors).numpy()
