@@ -63,6 +63,15 @@ class CommandConfig:
     """Constraint p_rf,y < p_lf,y - min_foot_sep_y (m)."""
     max_tries: int = 16
     """Rejection-sampling attempts for the separation constraint before projecting."""
+    single_axis_prob: float = 0.0
+    """Our choice (paper silent): probability that a draw keeps only one of the `n_vel` velocity
+    entries (v_x, v_y or w_z, picked uniformly) and sets the others to their default (zero), so the
+    policy meets pure sideways, backwards and turning commands alone, as Table II evaluates them."""
+    stand_prob: float = 0.0
+    """Our choice (paper silent): probability that a draw sets every velocity entry to its default
+    (zero: stand still while the front feet track their targets). Drawn before `single_axis_prob`."""
+    n_vel: int = 3
+    """The first `n_vel` command entries are the velocities that `single_axis_prob`/`stand_prob` act on."""
     resample_steps: int = 500
     """Our choice (paper silent): resample every 500 steps (10 s at dt = 0.02); <= 0: on reset only."""
     seed: int = 0
@@ -100,6 +109,9 @@ def sample_commands(
     sep_right_col: int,
     min_sep: float,
     max_tries: int,
+    n_vel: int,
+    single_axis_prob: float,
+    stand_prob: float,
     cmd_default: wp.array2d[float],
     cmd_low: wp.array2d[float],
     cmd_high: wp.array2d[float],
@@ -113,6 +125,9 @@ def sample_commands(
 
     command[k] = cmd_default[k] + U(cmd_low[k], cmd_high[k]); then, if sep_left_col >= 0, enforces
     command[sep_right_col] < command[sep_left_col] - min_sep (rejection, then projection).
+    With probability stand_prob the first n_vel entries are set to their default; else with
+    probability single_axis_prob all but one of them (picked uniformly). No extra random draw is
+    made when both probabilities are 0, so such runs keep the command stream of earlier versions.
     """
     worldid = wp.tid()
     if mask_in[worldid] == 0:
@@ -125,6 +140,19 @@ def sample_commands(
     r = worldid % cmd_low.shape[0]
     for k in range(command_out.shape[1]):
         command_out[worldid, k] = cmd_default[d, k] + wp.randf(rng, cmd_low[r, k], cmd_high[r, k])
+
+    if n_vel > 0 and (stand_prob > 0.0 or single_axis_prob > 0.0):
+        u = wp.randf(rng)
+        keep = int(-1)  # noqa: UP018 (Warp: dynamic, not constant); -1 = none kept (stand)
+        if u >= stand_prob:
+            keep = n_vel  # all kept
+            if u < stand_prob + single_axis_prob:
+                keep = int(wp.randf(rng) * float(n_vel))
+                keep = wp.min(keep, n_vel - 1)
+        if keep < n_vel:
+            for k in range(n_vel):
+                if k != keep:
+                    command_out[worldid, k] = cmd_default[d, k]
 
     if sep_left_col < 0:
         return
@@ -200,6 +228,14 @@ class CommandSampler:
             raise ValueError(
                 f"kernels/commands.py CommandSampler: sep_cols {sep_cols} outside [0, {self.ncmd})"
             )
+        if not 0 <= cfg.n_vel <= self.ncmd:
+            raise ValueError(f"kernels/commands.py CommandConfig.n_vel: {cfg.n_vel} outside [0, {self.ncmd}]")
+        probs = (cfg.stand_prob, cfg.single_axis_prob)
+        if min(probs) < 0.0 or sum(probs) > 1.0:
+            raise ValueError(
+                "kernels/commands.py CommandConfig: stand_prob and single_axis_prob must be >= 0 with "
+                f"a sum <= 1, got {cfg.stand_prob} and {cfg.single_axis_prob}"
+            )
         self.sep_cols = (-1, -1) if sep_cols is None else (int(sep_cols[0]), int(sep_cols[1]))
         self.cmd_default = wp.array(default, dtype=float, device=self.device)
         self.cmd_low = wp.array(low, dtype=float, device=self.device)
@@ -245,6 +281,9 @@ class CommandSampler:
                 self.sep_cols[1],
                 float(cfg.min_foot_sep_y),
                 int(cfg.max_tries),
+                int(cfg.n_vel),
+                float(cfg.single_axis_prob),
+                float(cfg.stand_prob),
                 self.cmd_default,
                 self.cmd_low,
                 self.cmd_high,

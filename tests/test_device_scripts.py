@@ -1,6 +1,7 @@
 """scripts/device/runs.sh on the CPU: the packing the GPU sessions rely on (device time is scarce, so a
 broken script must fail here first)."""
 
+import json
 import os
 import subprocess
 import sys
@@ -40,6 +41,12 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
         snaps = {n for n in t.getnames() if n.endswith("policy.pt")}
     assert snaps == {"snapshots/it_2/policy.pt"}  # SNAP_EVERY=2 keeps it_2, drops it_1
     assert '"sigma_xy": 0.1' in (tmp_path / "x/ctl/model.json").read_text()
+    led = json.loads((tmp_path / "x/ctl/ledger_entry.json").read_text())
+    assert (led["iteration_start"], led["iteration_end"]) == (0, 2)
+    assert (led["env_steps_start"], led["env_steps_end"]) == (0, 2 * 4 * 4)  # 2 its x 4 envs x 4 steps
+    assert (
+        led["args"] == args and led["device"] and isinstance(led["metrics_last_iteration"]["reward"], float)
+    )
 
     # Same NAME again: resumes from the run's newest checkpoint and trains 2 more iterations.
     cmd[-1] = args.replace("--iterations 2", "--iterations 4")

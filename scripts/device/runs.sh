@@ -10,6 +10,7 @@ set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 RUNS=${RUNS_ROOT:-/tmp/runs} PACK=${PACK_ROOT:-/tmp/pack}
 names=()
+t_start=$(date +%s)
 while [ $# -ge 2 ]; do
   name=$1 args=$2; shift 2
   run=$RUNS/$name; mkdir -p "$run"
@@ -20,12 +21,15 @@ while [ $# -ge 2 ]; do
     cp "$seed_ckpt" "$run/model_light.pt" && last=$run/model_light.pt && echo "$name: continues $seed_ckpt"
   fi
   [ -n "$last" ] && resume="--resume $last"
+  wc -l <"$run/train.log" 2>/dev/null >"$run/.since_line" || echo 0 >"$run/.since_line"
+  echo "$args" >"$run/.args"
   # shellcheck disable=SC2086  # args is a word list on purpose
   python scripts/train.py --device "${DEVICE:-cuda}" --max-minutes "${MINUTES:-8}" --save-interval "${CHUNK:-50}" \
     --log-dir "$run" --no-progress $args $resume >>"$run/train.log" 2>&1 &
   names+=("$name")
 done
 wait
+wall=$(( $(date +%s) - t_start ))
 for name in "${names[@]}"; do
   run=$RUNS/$name
   echo "== $name"; grep -v "^\s*$" "$run/train.log" | tail -4
@@ -36,6 +40,9 @@ for name in "${names[@]}"; do
     cp "${last%.pt}.json" "$pack/model.json"
   fi
   cp "$run"/training_curves.png "$run"/train.log "$pack/" 2>/dev/null
+  # one ledger line for this call (appended locally to the committed run's ledger.jsonl)
+  python scripts/device/ledger.py "$run" --since-line "$(cat "$run/.since_line")" --wall "$wall" \
+    --args "$(cat "$run/.args")" --out "$pack/ledger_entry.json" >/dev/null || echo "$name: no ledger entry"
   cp "$run"/export/* "$pack/export/" 2>/dev/null
   tar -czf "$OUT/$name.tar.gz" -C "$PACK" "$name"
   if [ -d "$run/snapshots" ]; then  # --snapshots: every SNAP_EVERY-th iteration's policy, in its own archive

@@ -111,3 +111,36 @@ def test_resample_timer():
     for _ in range(4):
         never.step(imask(np.zeros(NWORLD)))
     np.testing.assert_array_equal(never.rng_counter.numpy(), 0)
+
+
+def test_single_axis_and_stand_draws():
+    # stand_prob 0.2, single_axis_prob 0.5: about 20 % of draws have all three velocities zero,
+    # about 50 % exactly one non-zero (each axis about a third of those), the rest all three.
+    cfg = dataclasses.replace(CommandConfig(), stand_prob=0.2, single_axis_prob=0.5, seed=3)
+    s = make(cfg)
+    vel = []
+    for _ in range(400):
+        s.resample(imask(np.ones(NWORLD)))
+        vel.append(s.command.numpy()[:, :3].copy())
+    vel = np.concatenate(vel)
+    nonzero = (vel != 0.0).sum(1)
+    frac = np.bincount(nonzero, minlength=4) / len(vel)
+    assert abs(frac[0] - 0.2) < 0.04 and abs(frac[1] - 0.5) < 0.04 and abs(frac[3] - 0.3) < 0.04
+    assert frac[2] == 0.0
+    single = vel[nonzero == 1]
+    per_axis = (single != 0.0).sum(0) / len(single)
+    assert np.all(np.abs(per_axis - 1 / 3) < 0.06)
+    # the foot entries are still drawn on every draw and keep the separation constraint
+    c = s.command.numpy()
+    assert np.all(c[:, P_RF_Y] < c[:, P_LF_Y] - cfg.min_foot_sep_y)
+
+
+def test_single_axis_off_keeps_the_old_stream_and_bad_probs_rejected():
+    a, b = make(CommandConfig(seed=5)), make(dataclasses.replace(CommandConfig(seed=5), n_vel=0))
+    for s in (a, b):
+        s.resample(imask(np.ones(NWORLD)))
+    np.testing.assert_array_equal(a.command.numpy(), b.command.numpy())
+    with pytest.raises(ValueError, match="stand_prob"):
+        make(dataclasses.replace(CommandConfig(), stand_prob=0.7, single_axis_prob=0.5))
+    with pytest.raises(ValueError, match="n_vel"):
+        make(dataclasses.replace(CommandConfig(), n_vel=10))
