@@ -1,37 +1,37 @@
-"""Controller tracking errors over the paper's Table II command ranges, printed like Table II.
+"""Controller tracking errors over the paper's Table II command ranges, printed like Table II, per axis too.
 
-    python scripts/eval_tracking.py --policy assets/checkpoints/controller/policy.pt --device cuda
+    python scripts/eval_tracking.py --policy assets/checkpoints/controller/policy.pt --device cuda \
+        [--num-envs 1024 --seconds 20 --no-domain-rand] [--backend sim|mujoco|both] \
+        [--out X.json --plot X.png]
 
-For each row one command component is drawn uniformly in the row's range (every other command at its
-default: zero velocity, feet at their default positions), held for `--hold` seconds and redrawn; the
-error e = command - measured is recorded at every control step once a world has held its current
-command for `--settle` seconds (counted per world from each redraw, and from a reset after a fall).
-Velocities are in the base frame; feet in the base frame. The foot rows command the left front foot:
-x as an absolute base-frame position (its default x is 0.504 m, so the range is default + [-0.03,
-0.22]), y and z as offsets from its default (the paper gives no default for y; an absolute y in
-[-0.3, 0.3] would put the left foot across the right one). Prints
-mean |e| [min e, max e] per row beside the paper's HeLoM column (simulation here, hardware there).
-`--plot PNG` draws each row's error against the commanded value (binned mean and 10-90 % band): a
-bias that does not depend on the command (a reward too flat near zero error) looks different from one
-that grows toward the range's ends (a limit of reach or speed); `--out` stores the same bins.
+Rows (helom/eval/rows.py): the paper's seven (linear velocity with v_x and v_y drawn together and both
+errors pooled, yaw rate, left front foot x / y / z) and per axis: v_x alone, v_y alone, yaw alone (the
+other two velocity commands exactly zero) over each Table II range, each sign separately and both
+signs. Per row the named command components are drawn in the row's range, held `--hold` seconds and
+redrawn; e = command - measured (base frame) counts once a world has held its command `--settle`
+seconds. Falls (terminations that are not time-outs) are counted per row.
+
+--backend sim (default): the mujoco_warp env, every row in one batched pass (worlds split among the
+rows; helom/eval/tracking.py), with Table IV randomization unless --no-domain-rand, optionally the
+measured-robot stand-in or an actuator network. --backend mujoco: the exported policy through
+helom.deploy in plain MuJoCo (the robot computer's path, nominal model, --episodes per draw;
+helom/eval/deployed.py). --backend both: the two side by side (JSON: the MuJoCo result under "mujoco").
+`--plot PNG`: error against the commanded value (binned mean, 10-90 % band), one panel per axis.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
 
-import numpy as np
-import torch
-import warp as wp
-
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from helom.envs.controller import ControllerEnv, ControllerEnvConfig  # noqa: E402
-from helom.envs.policy_driver import PolicyDriver  # noqa: E402
+CONTROL_DT = 0.02
+"""The controller's control period (s): what --seconds / --hold / --settle are checked against."""
+
+from helom.eval.stats import check_timing  # noqa: E402
 from helom.sim.actuator_options import (  # noqa: E402
     ActuatorModel,
     add_actuator_model_args,
@@ -39,202 +39,77 @@ from helom.sim.actuator_options import (  # noqa: E402
 )
 from helom.sim.device import DeviceError, resolve_device  # noqa: E402
 
-# (metric, range label, command columns, absolute range or offset range, paper HeLoM mean|e|).
-# The linear-velocity rows draw v_x and v_y independently in the range and pool both components' errors.
-ROWS = (
-    ("Linear velocity", "[-0.2, 0.2] m/s", (0, 1), (-0.2, 0.2), "offset", 0.035),
-    ("Linear velocity", "[-0.4, 0.4] m/s", (0, 1), (-0.4, 0.4), "offset", 0.044),
-    ("Angular velocity", "[-0.50, 0.50] rad/s", (2,), (-0.5, 0.5), "offset", 0.105),
-    ("Angular velocity", "[-0.75, 0.75] rad/s", (2,), (-0.75, 0.75), "offset", 0.128),
-    ("Foot tracking", "x [0.475, 0.725] m", (3,), (0.475, 0.725), "absolute", 0.022),
-    ("Foot tracking", "y [-0.300, 0.300] m", (4,), (-0.3, 0.3), "offset", 0.010),
-    ("Foot tracking", "z [-0.075, 0.075] m", (5,), (-0.075, 0.075), "offset", 0.008),
-)
-
-
-def measured(env: ControllerEnv, col: int) -> torch.Tensor:
-    """The measured quantity that command column `col` asks for, (N,)."""
-    if col in (0, 1):
-        return env.priv.priv_torch[:, col]  # base-frame linear velocity
-    if col == 2:
-        return env.sim.t.qvel[:, env.base_dofadr + 5]  # yaw rate in the base frame
-    foot, axis = divmod(col - 3, 3)
-    return env.feet.foot_pos_torch[:, foot, axis]
-
-
-def evaluate_row(
-    env: ControllerEnv,
-    driver: PolicyDriver,
-    cols: tuple[int, ...],
-    rng: tuple[float, float],
-    mode: str,
-    seconds: float,
-    hold: float,
-    settle: float,
-    commands_out: list[np.ndarray] | None = None,
-) -> np.ndarray:
-    """Errors e = command - measured of the row's command columns (pooled), (M,). When `commands_out`
-    is a list, the commanded values of the same samples (as offsets from the default for "offset"
-    rows, absolute for "absolute" rows) are appended to it as one array."""
-    low, high = np.zeros(9, np.float32), np.zeros(9, np.float32)
-    default = env.commands.cmd_default.numpy()[0]
-    for col in cols:
-        lo, hi = rng if mode == "offset" else (rng[0] - default[col], rng[1] - default[col])
-        low[col], high[col] = lo, hi
-    env.set_command_ranges(low, high)
-    env.commands.cfg = dataclasses.replace(env.commands.cfg, resample_steps=round(hold / env.dt))
-    obs = env.reset()
-    driver.reset(obs["policy"])
-    errors, commands, done = [], [], None
-    steps, settle_steps = round(seconds / env.dt), round(settle / env.dt)
-    # Steps each world has been under its current command (0 right after a resample or a reset, when
-    # the state still answers the previous one): the settle is counted per world from there.
-    held = wp.to_torch(env.commands.timer)
-    for _ in range(steps):
-        actions = driver.act(obs["policy"], done)
-        obs, _, done, _ = env.step(actions)
-        ok = (held >= settle_steps) & ~done
-        for col in cols:
-            cmd = env.commands.command_torch[:, col]
-            errors.append((cmd - measured(env, col))[ok].cpu())
-            commands.append((cmd - float(default[col]) if mode == "offset" else cmd)[ok].cpu())
-    if commands_out is not None:
-        commands_out.append(torch.cat(commands).numpy())
-    return torch.cat(errors).numpy()
-
-
-def error_bins(
-    command: np.ndarray, error: np.ndarray, rng: tuple[float, float], nbins: int = 6
-) -> list[dict]:
-    """Error statistics in `nbins` equal bins of the commanded value over `rng` (empty bins left out)."""
-    edges = np.linspace(rng[0], rng[1], nbins + 1)
-    idx = np.clip(np.digitize(command, edges) - 1, 0, nbins - 1)
-    out = []
-    for b in range(nbins):
-        e = error[idx == b]
-        if e.size:
-            out.append(
-                {
-                    "command_lo": float(edges[b]),
-                    "command_hi": float(edges[b + 1]),
-                    "samples": int(e.size),
-                    "mean": float(e.mean()),
-                    "mean_abs": float(np.abs(e).mean()),
-                    "p10": float(np.percentile(e, 10)),
-                    "p90": float(np.percentile(e, 90)),
-                }
-            )
-    return out
-
-
-def plot_bins(rows: list[dict], path: Path) -> None:
-    """One panel per row: binned mean error and its 10-90 % band against the commanded value."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 4, figsize=(14, 6.5))
-    for ax, r in zip(axes.flat, rows, strict=False):
-        mid = [(b["command_lo"] + b["command_hi"]) / 2 for b in r["by_command"]]
-        ax.fill_between(
-            mid, [b["p10"] for b in r["by_command"]], [b["p90"] for b in r["by_command"]], alpha=0.3
-        )
-        ax.plot(mid, [b["mean"] for b in r["by_command"]], "o-", label="mean e")
-        ax.axhline(0.0, color="k", lw=0.8)
-        for s in (-1, 1):
-            ax.axhline(s * r["paper_mean_abs"], color="tab:red", ls="--", lw=0.8)
-        ax.set_title(f"{r['metric']} {r['range']}", fontsize=9)
-        ax.set_xlabel("command" + (" offset" if r["mode"] == "offset" else ""))
-        ax.set_ylabel("e = command - measured")
-    for ax in list(axes.flat)[len(rows) :]:
-        ax.axis("off")
-    fig.suptitle("tracking error vs commanded value (dashed: +-paper HeLoM mean|e|)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument(
         "--policy", type=Path, required=True, help="exported controller policy.pt (sidecar beside)"
     )
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--num-envs", type=int, default=None)
-    p.add_argument("--seconds", type=float, default=20.0)
-    p.add_argument("--hold", type=float, default=5.0)
-    p.add_argument("--settle", type=float, default=1.0)
+    p.add_argument("--backend", choices=("sim", "mujoco", "both"), default="sim")
+    p.add_argument("--device", default="cpu", help="sim back end: cpu, cuda or cuda:N")
+    p.add_argument(
+        "--num-envs",
+        type=int,
+        default=None,
+        help="sim worlds, split among the 17 draws (default 17 on the CPU, 1024 on a GPU)",
+    )
+    p.add_argument("--episodes", type=int, default=4, help="plain-MuJoCo episodes per draw (17 draws)")
+    p.add_argument("--seconds", type=float, default=20.0, help="length of the pass / of each episode")
+    p.add_argument("--hold", type=float, default=5.0, help="seconds a command is held before a redraw")
+    p.add_argument("--settle", type=float, default=1.0, help="seconds under a command before it is sampled")
     p.add_argument("--seed", type=int, default=123)
-    p.add_argument("--out", type=Path, default=None, help="write the table as JSON here")
+    p.add_argument(
+        "--no-domain-rand", action="store_true", help="sim: nominal simulator (no Table IV randomization)"
+    )
+    p.add_argument("--out", type=Path, default=None, help="write the result as JSON here")
     p.add_argument("--plot", type=Path, default=None, help="write the error-vs-command figure (PNG) here")
-    add_actuator_model_args(p)
+    add_actuator_model_args(p, scope="sim: ")
     a = p.parse_args(argv)
     check_actuator_model_args(p, a)
+    if a.backend == "mujoco" and (a.standin is not None or a.actuator_net is not None):
+        p.error("--standin / --actuator-net: the plain-MuJoCo back end runs the nominal model only")
+    if a.num_envs is not None and a.num_envs < 1 or a.episodes < 1:
+        p.error("--num-envs and --episodes must be at least 1")
+    try:
+        check_timing(a.seconds, a.hold, a.settle, CONTROL_DT)
+    except ValueError as e:
+        p.error(f"--seconds / --hold / --settle: {e}")
     return a
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> dict:
     a = parse_args(argv)
     try:
         device = resolve_device(a.device)
         actuators = ActuatorModel.from_args(a)
     except (DeviceError, ValueError) as e:
         sys.exit(f"error: {e}")
-    n = a.num_envs or (16 if device == "cpu" else 1024)
-    # no staggered first episodes: every env starts its 20 s evaluation episode at step 0
-    cfg = ControllerEnvConfig(num_envs=n, device=device, seed=a.seed, stagger_episodes=False)
-    cfg.termination = dataclasses.replace(cfg.termination, max_episode_steps=round(a.seconds / 0.02) + 1)
-    env = ControllerEnv(cfg)
+    from helom.deploy.sidecar import SidecarError
+    from helom.eval.report import evaluate, plot_axes, print_table
+
     try:
-        actuator_record = actuators.attach(env.sim)
-    except ValueError as e:
-        sys.exit(f"error: {e}")
-    driver = PolicyDriver(a.policy, n, env.obs_dims["policy"], env.device)
-    rows = []
-    print(f"{'Metric':18} {'Range':22} {'sim mean|e| [min e, max e]':34} paper HeLoM")
-    for metric, label, col, rng, mode, paper in ROWS:
-        cmds: list[np.ndarray] = []
-        e = evaluate_row(env, driver, col, rng, mode, a.seconds, a.hold, a.settle, commands_out=cmds)
-        r = {
-            "metric": metric,
-            "range": label,
-            "mean_abs": float(np.abs(e).mean()),
-            "min": float(e.min()),
-            "max": float(e.max()),
-            "samples": int(e.size),
-            "paper_mean_abs": paper,
-            "meets_paper": bool(np.abs(e).mean() <= paper),
-            "mode": mode,
-            "by_command": error_bins(cmds[0], e, rng),
-        }
-        rows.append(r)
-        print(
-            f"{metric:18} {label:22} {r['mean_abs']:.3f} [{r['min']:.3f}, {r['max']:.3f}]"
-            f"{'':12} {paper:.3f} {'ok' if r['meets_paper'] else 'MISS'}"
+        result = evaluate(
+            a.policy,
+            a.backend,
+            device=device,
+            num_envs=a.num_envs or (17 if device == "cpu" else 1024),
+            seconds=a.seconds,
+            hold=a.hold,
+            settle=a.settle,
+            seed=a.seed,
+            domain_rand=not a.no_domain_rand,
+            actuators=actuators,
+            episodes=a.episodes,
         )
+    except (FileNotFoundError, SidecarError) as e:
+        sys.exit(f"error: {e}")
+    print_table(result)
     if a.plot:
-        plot_bins(rows, a.plot)
-        print(f"error-vs-command figure: {a.plot}")
+        print(f"error-vs-command figure: {plot_axes(result, a.plot)}")
     if a.out:
         a.out.parent.mkdir(parents=True, exist_ok=True)
-        a.out.write_text(
-            json.dumps(
-                {
-                    "policy": str(a.policy),
-                    "num_envs": n,
-                    "seconds": a.seconds,
-                    "hold": a.hold,
-                    "settle": a.settle,
-                    "seed": a.seed,
-                    "standin": actuator_record.get("standin"),
-                    "actuator_net": actuator_record.get("actuator_net"),
-                    "rows": rows,
-                },
-                indent=2,
-            )
-        )
+        a.out.write_text(json.dumps(result, indent=2) + "\n")
+    return result
 
 
 if __name__ == "__main__":

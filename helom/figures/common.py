@@ -35,6 +35,8 @@ class Sizes:
     tracking_seconds: float
     tracking_hold: float
     tracking_settle: float
+    tracking_mujoco_episodes: int
+    """Table II's plain-MuJoCo column (helom.eval.deployed): episodes per draw; 0 leaves it out."""
     push_seconds: float
     walk_seconds: float
     sim2real_iters: int
@@ -49,10 +51,11 @@ def sizes_for(quick: bool, device: str) -> Sizes:
         return Sizes(
             table1_episodes=64 if gpu else 16,
             table1_seconds=25.0,
-            tracking_envs=64 if gpu else 4,
+            tracking_envs=68 if gpu else 17,  # multiples of the 17 draws (helom/eval/rows.py)
             tracking_seconds=3.0,
             tracking_hold=1.5,
             tracking_settle=0.5,
+            tracking_mujoco_episodes=1,
             push_seconds=15.0,
             walk_seconds=6.0,
             sim2real_iters=150,
@@ -62,10 +65,11 @@ def sizes_for(quick: bool, device: str) -> Sizes:
     return Sizes(
         table1_episodes=1000,
         table1_seconds=25.0,
-        tracking_envs=1024 if gpu else 16,
+        tracking_envs=1024 if gpu else 34,
         tracking_seconds=20.0,
         tracking_hold=5.0,
         tracking_settle=1.0,
+        tracking_mujoco_episodes=4,
         push_seconds=25.0,
         walk_seconds=10.0,
         sim2real_iters=150,

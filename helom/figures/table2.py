@@ -1,4 +1,4 @@
-"""Table II: command tracking over the paper's ranges, hybrid (HeLoM) vs PD only vs AcNet only.
+"""Table II: command tracking over the paper's ranges, hybrid (HeLoM) vs PD only vs AcNet only, per axis.
 
 The paper measures three controllers on the real robot. Here the "real robot" is the measured-robot
 stand-in (helom/sim/standin.py, docs/STANDIN.md: Daisy with series-elastic actuators, command latency
@@ -12,12 +12,16 @@ falls within 0.5 s). Every controller that exists as a checkpoint is evaluated o
   trained with the actuator network on all 18 joints.
 
 A missing checkpoint gives "not available: <reason>" cells. The PD-only controller is also evaluated in
-the nominal simulator (plain Daisy model, PD actuators) as the sim-side reference, so the table shows
-the sim-to-"real" gap. Domain randomization off everywhere; every column runs in a fresh env with the
-same seed (the same command draws). Rows, commands and errors are `scripts/eval_tracking.py`'s
-(`ROWS`, `evaluate_row`); a stand-in column is what `scripts/eval_tracking.py --standin
-'{"torque_speed": false}'` measures, except for that script's domain randomization and episode length
-(the figure keeps its env as before: randomization off, 20 s episodes).
+the nominal simulator (plain Daisy model, PD actuators) as the sim-side reference, and through
+helom.deploy in plain MuJoCo (the robot computer's path, nominal model; `tracking_mujoco_episodes`
+episodes per draw, 0 leaves the column out), so the table shows both the sim-to-"real" gap and what
+the exported policy does outside the training simulator. Domain randomization off everywhere; every
+column runs in a fresh env with the same seed (the same command draws).
+
+Rows, commands and errors are helom.eval's (helom/eval/rows.py): the paper's seven rows, then the
+per-axis rows (v_x, v_y, yaw alone, each sign and both), all measured in one batched pass per column; a
+stand-in column is what `scripts/eval_tracking.py --no-domain-rand --standin '{"torque_speed": false}'`
+measures.
 """
 
 from __future__ import annotations
@@ -25,15 +29,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import torch
-
-from helom.figures.common import Context, progress, rel, scripts_module, write_json, write_text
+from helom.eval.rows import PAPER_ROWS, PER_AXIS_ROWS, Row
+from helom.figures.common import Context, progress, rel, write_json, write_text
 from helom.figures.tables import latex_table, markdown_table
 
 NAME = "table2"
 
-PAPER = (  # (HeLoM, PD only, AcNet only) mu|e| [min e, max e], hardware; rows as eval_tracking.ROWS
+PAPER = (  # (HeLoM, PD only, AcNet only) mu|e| [min e, max e], hardware; rows as helom.eval PAPER_ROWS
     ("0.035 [-0.084, 0.106]", "0.044 [-0.144, 0.128]", "0.040 [-0.171, 0.174]"),
     ("0.044 [-0.138, 0.157]", "0.067 [-0.176, 0.185]", "-"),
     ("0.105 [-0.220, 0.256]", "0.146 [-0.330, 0.311]", "0.204 [-0.383, 0.357]"),
@@ -77,46 +79,56 @@ CONTROLLERS = (
         f"train it on the GPU with `{TRAIN.format(joints='all')}` and export its policy.pt there",
     ),
 )
-COLUMNS = (  # (JSON key, controller key, evaluated on the stand-in)
-    ("helom_standin", "helom", True),
-    ("pd_only_sim", "pd_only", False),
-    ("pd_only_standin", "pd_only", True),
-    ("acnet_only_standin", "acnet_only", True),
+COLUMNS = (  # (JSON key, controller key, where it runs)
+    ("helom_standin", "helom", "standin"),
+    ("pd_only_mujoco", "pd_only", "mujoco"),
+    ("pd_only_sim", "pd_only", "sim"),
+    ("pd_only_standin", "pd_only", "standin"),
+    ("acnet_only_standin", "acnet_only", "standin"),
 )
+WHERE = {"standin": "stand-in", "sim": "nominal sim", "mujoco": "plain MuJoCo"}
+EVALUATED_ON = {
+    "standin": "measured-robot stand-in",
+    "sim": "nominal simulator (PD), not the measured robot",
+    "mujoco": "plain MuJoCo through helom.deploy (nominal model, PD), not the measured robot",
+}
+PAPER_KEYS = tuple(r.key for r in PAPER_ROWS)
+NOT_MEASURED = "not measured: tracking_mujoco_episodes is 0"
+"""The plain-MuJoCo column's cells when its size is 0."""
 
 
-class _CountFalls:
-    """The env as `evaluate_row` sees it, counting terminations that are not time-outs (falls)."""
+def _paper_cells(row: Row) -> tuple[str, str, str]:
+    """The paper's (HeLoM, PD only, AcNet only) cells of a row; a per-axis row gets its pooled row's
+    mean |e| in parentheses (the paper reports no per-axis rows: that value is the per-axis target)."""
+    if row.group == "paper":
+        return PAPER[PAPER_KEYS.index(row.key)]
+    half = max(abs(b) for b in row.bounds)
+    pooled = PAPER[PAPER_KEYS.index(f"{'yaw' if row.axis == 'wz' else 'lin'}_{half:g}")]
+    return tuple(c if c == "-" else f"({c.split()[0]})" for c in pooled)
 
-    def __init__(self, env):
-        self._env = env
-        self.falls = torch.zeros((), dtype=torch.int64, device=env.device)
 
-    def __getattr__(self, name):
-        return getattr(self._env, name)
-
-    def step(self, actions):
-        obs, rew, done, extras = self._env.step(actions)
-        self.falls += (done & ~extras["time_outs"]).sum()
-        return obs, rew, done, extras
+def _compact(r: dict) -> dict:
+    return {k: r[k] for k in ("mean_abs", "mean", "min", "max", "samples", "falls", "meets_paper")}
 
 
 def _cell(r: dict | str) -> str:
+    from helom.eval.report import cell
+
     if isinstance(r, dict):
-        return f"{r['mean_abs']:.3f} [{r['min']:.3f}, {r['max']:.3f}]"
-    return NOT_AVAILABLE_CELL
+        return cell(r)
+    return NOT_AVAILABLE_CELL if r.startswith("not available") else "not measured"
 
 
 def make(ctx: Context) -> dict:
-    from helom.envs.controller import ControllerEnv, ControllerEnvConfig
-    from helom.envs.policy_driver import PolicyDriver
+    from helom.eval.deployed import evaluate_mujoco
+    from helom.eval.rows import DRAWS
+    from helom.eval.stats import all_rows
+    from helom.eval.tracking import assign_worlds, evaluate_sim
     from helom.sim.actuator_options import ActuatorModel
     from helom.sim.standin import StandInConfig
 
-    eval_tracking = scripts_module("eval_tracking")
-
-    if len(PAPER) != len(eval_tracking.ROWS):
-        raise RuntimeError("helom/figures/table2.py PAPER: rows differ from scripts/eval_tracking.py ROWS")
+    if len(PAPER) != len(PAPER_ROWS):
+        raise RuntimeError("helom/figures/table2.py PAPER: rows differ from helom/eval/rows.py PAPER_ROWS")
     s = ctx.sizes
     n = s.tracking_envs
     standin = StandInConfig(**STANDIN)
@@ -133,64 +145,59 @@ def make(ctx: Context) -> dict:
             **({} if ok else {"reason": f"not available: no checkpoint at {rel(path)} ({c.missing})"}),
         }
 
-    results: dict[str, list] = {}  # column key -> per-row result dict, or the "not available" reason
-    falls: dict[str, list[int]] = {}
-    for col, key, on_standin in COLUMNS:
+    timing = {"seconds": s.tracking_seconds, "hold": s.tracking_hold, "settle": s.tracking_settle}
+    timing["seed"] = ctx.seed
+    results: dict[str, list | str] = {}  # column key -> every row's result dict, or why it has none
+    falls: dict[str, int] = {}
+    for col, key, where in COLUMNS:
         label = controllers[key]["label"]
-        where = "stand-in" if on_standin else "nominal sim"
         if found[key] is None:
-            results[col] = [controllers[key]["reason"]] * len(PAPER)
-            print(f"  {label} ({where}): {controllers[key]['reason']}")
+            results[col] = controllers[key]["reason"]
+            print(f"  {label} ({WHERE[where]}): {results[col]}")
             continue
-        env = ControllerEnv(
-            ControllerEnvConfig(
-                num_envs=n, device=ctx.device, seed=ctx.seed, domain_rand=False, stagger_episodes=False
-            )
-        )
-        if on_standin:
-            ActuatorModel(standin=standin).attach(env.sim)
-        driver = PolicyDriver(found[key], n, env.obs_dims["policy"], env.device)
-        counted = _CountFalls(env)
-        results[col], falls[col] = [], []
-        for metric, rng_label, cols, rng, mode, _ in progress(
-            eval_tracking.ROWS, len(PAPER), f"Table II {col}", ctx.progress
-        ):
-            before = int(counted.falls)
-            e = eval_tracking.evaluate_row(
-                counted, driver, cols, rng, mode, s.tracking_seconds, s.tracking_hold, s.tracking_settle
-            )
-            if e.size == 0:
-                raise RuntimeError(
-                    f"Table II {col}, {metric} {rng_label}: no samples (every env ended early?)"
-                )
-            r = {
-                "mean_abs": float(np.abs(e).mean()),
-                "min": float(e.min()),
-                "max": float(e.max()),
-                "samples": int(e.size),
-                "falls": int(counted.falls) - before,
-            }
-            results[col].append(r)
-            falls[col].append(r["falls"])
-            print(f"  {label} ({where}) {metric:18s} {rng_label:22s} {_cell(r)}  falls {r['falls']}")
-        del env, driver, counted
+        if where == "mujoco" and s.tracking_mujoco_episodes < 1:
+            results[col] = NOT_MEASURED
+            continue
 
-    rows = []
-    for i, ((metric, rng_label, *_), paper) in enumerate(zip(eval_tracking.ROWS, PAPER, strict=True)):
-        rows.append(
-            {
-                "metric": metric,
-                "range": rng_label,
-                **{col: results[col][i] for col, *_ in COLUMNS},
-                "paper": {"helom": paper[0], "pd_only": paper[1], "acnet_only": paper[2]},
-            }
-        )
+        def bar(it, total, desc, col=col):
+            return progress(it, total, f"Table II {col}: {desc}", ctx.progress)
+
+        if where == "mujoco":
+            res = evaluate_mujoco(found[key], episodes=s.tracking_mujoco_episodes, progress=bar, **timing)
+        else:
+            actuators = ActuatorModel(standin=standin) if where == "standin" else None
+            res = evaluate_sim(
+                found[key], device=ctx.device, num_envs=n, domain_rand=False, actuators=actuators,
+                progress=bar, **timing,
+            )  # fmt: skip
+        results[col], falls[col] = all_rows(res), res["falls"]
+        for r in results[col]:
+            line = f"  {label} ({WHERE[where]}) {r['metric']:28s} {r['range']:22s} {_cell(r)}"
+            print(f"{line}  falls {r['falls']}")
+
+    def table_rows(rows: tuple[Row, ...], offset: int) -> list[dict]:
+        out = []
+        for i, row in enumerate(rows):
+            paper = _paper_cells(row)
+            rec = {"key": row.key, "metric": row.metric, "range": row.range}
+            if row.group == "per_axis":
+                rec |= {"axis": row.axis, "sign": row.sign}
+            for col, *_ in COLUMNS:
+                res = results[col]
+                rec[col] = _compact(res[offset + i]) if isinstance(res, list) else res
+            rec["paper"] = {"helom": paper[0], "pd_only": paper[1], "acnet_only": paper[2]}
+            out.append(rec)
+        return out
+
+    rows = table_rows(PAPER_ROWS, 0)
+    per_axis = table_rows(PER_AXIS_ROWS, len(PAPER_ROWS))
 
     header = [
         "Metric",
         "Range",
         "HeLoM (hybrid), ours (stand-in)",
         "paper",
+        "PD only, ours (plain MuJoCo)",
         "PD only, ours (nominal sim)",
         "PD only, ours (stand-in)",
         "paper",
@@ -198,13 +205,14 @@ def make(ctx: Context) -> dict:
         "paper",
     ]
     body = []
-    for r in rows:
+    for r in rows + per_axis:
         body.append(
             [
                 r["metric"],
                 r["range"],
                 _cell(r["helom_standin"]),
                 r["paper"]["helom"],
+                _cell(r["pd_only_mujoco"]),
                 _cell(r["pd_only_sim"]),
                 _cell(r["pd_only_standin"]),
                 r["paper"]["pd_only"],
@@ -212,9 +220,12 @@ def make(ctx: Context) -> dict:
                 r["paper"]["acnet_only"],
             ]
         )
+    passes = len(assign_worlds(len(DRAWS), n))
     sizes = (
-        f"{n} envs, {s.tracking_seconds:g} s per row, command redrawn every {s.tracking_hold:g} s, "
-        f"an env's errors counted once it has held its command {s.tracking_settle:g} s"
+        f"{n} envs split among the {len(DRAWS)} command draws ({passes} pass{'es' if passes > 1 else ''} "
+        f"of {s.tracking_seconds:g} s), command redrawn every {s.tracking_hold:g} s, an env's errors "
+        f"counted once it has held its command {s.tracking_settle:g} s; plain MuJoCo: "
+        f"{s.tracking_mujoco_episodes} episode(s) of {s.tracking_seconds:g} s per draw"
     )
     standin_args = ", ".join(f"{k}={v!r}" for k, v in STANDIN.items())
     curve = (
@@ -224,16 +235,22 @@ def make(ctx: Context) -> dict:
         "falls within 0.5 s (docs/STANDIN.md)"
     )
     notes = [
-        "Cells: mean |e| [min e, max e] of e = command - measured (m/s, rad/s, m). The paper's columns are "
-        "measured on the real robot. Ours (stand-in) are measured on the measured-robot stand-in "
-        "(helom/sim/standin.py, docs/STANDIN.md), our real robot: the Daisy model with series-elastic "
-        f"actuators (spring, reflected rotor inertia), {standin.latency_s:g} s command latency and motor "
-        f"Coulomb friction, run with StandInConfig({standin_args}), i.e. {curve}. A controller trained "
-        "with the actuator network runs on the stand-in like the others (the network only stood in for "
-        "the actuators during training).",
+        "Cells: mean |e| [min e, max e] of e = command - measured (m/s, rad/s, m; base frame). The paper's "
+        "columns are measured on the real robot. Ours (stand-in) are measured on the measured-robot "
+        "stand-in (helom/sim/standin.py, docs/STANDIN.md), our real robot: the Daisy model with "
+        f"series-elastic actuators (spring, reflected rotor inertia), {standin.latency_s:g} s command "
+        f"latency and motor Coulomb friction, run with StandInConfig({standin_args}), i.e. {curve}. A "
+        "controller trained with the actuator network runs on the stand-in like the others (the network "
+        "only stood in for the actuators during training).",
         "PD only, ours (nominal sim): the same PD-trained controller in the NOMINAL simulator (mujoco_warp "
         "Daisy model with ideal PD actuators, no actuator network), NOT the measured robot: the sim-side "
-        "reference of the gap.",
+        "reference of the gap. PD only, ours (plain MuJoCo): the exported policy through helom.deploy "
+        "(TorchScript + sidecar, numpy observations, mujoco.mj_step; the robot computer's path) on the "
+        "nominal model, from the home keyframe; a fall ends that episode.",
+        "Per-axis rows (issue 12): one velocity command drawn, the other two exactly zero; each sign "
+        "alone and both signs (the two sign draws pooled). The paper reports only its pooled rows (linear "
+        "velocity: v_x and v_y drawn together, both errors pooled): a parenthesized paper cell is its "
+        "pooled row's mean |e|, the per-axis target.",
         f"Every column: domain randomization off, a fresh env with seed {ctx.seed} (the same command "
         f"draws); {'quick run: ' if ctx.quick else ''}{sizes}. Errors count only while an env is up; a "
         "fallen env restarts and counts again after the same settle.",
@@ -243,12 +260,14 @@ def make(ctx: Context) -> dict:
         notes.append(f"{c.label}: {rec['path']}." if rec["found"] else f"{c.label}: {rec['reason']}.")
     if falls:
         notes.append(
-            f"Falls (terminations other than time-outs, {n} envs) per row, top to bottom: "
+            "Falls (terminations other than time-outs) over all draws: "
             + "; ".join(f"{col} {falls[col]}" for col, *_ in COLUMNS if col in falls)
+            + "; per paper row, top to bottom: "
+            + "; ".join(f"{col} {[r[col]['falls'] for r in rows]}" for col, *_ in COLUMNS if col in falls)
             + "."
         )
     out = ctx.out
-    title = "Table II: tracking across command ranges (measured-robot stand-in)"
+    title = "Table II: tracking across command ranges (measured-robot stand-in), per axis"
     md = write_text(out / "table2.md", markdown_table(title, header, body, notes))
     caption = (
         "Tracking comparison across command ranges (ours on the measured-robot stand-in, beside the paper's)"
@@ -258,10 +277,7 @@ def make(ctx: Context) -> dict:
         {c.ctx_attr: found[c.key] for c in CONTROLLERS if found[c.key] is not None},
         figure=NAME,
         files=[md.name, tex.name],
-        evaluated_on={
-            col: "measured-robot stand-in" if on_standin else "nominal simulator (PD), not the measured robot"
-            for col, _, on_standin in COLUMNS
-        },
+        evaluated_on={col: EVALUATED_ON[where] for col, _, where in COLUMNS},
         domain_randomization=False,
         standin=standin.to_dict(),
         controllers=controllers,
@@ -269,7 +285,10 @@ def make(ctx: Context) -> dict:
         seconds_per_row=s.tracking_seconds,
         hold_s=s.tracking_hold,
         settle_s=s.tracking_settle,
+        mujoco_episodes_per_draw=s.tracking_mujoco_episodes,
+        falls=falls,
         rows=rows,
+        per_axis_rows=per_axis,
     )
     write_json(out / "table2.json", side)
     measured = [col for col, *_ in COLUMNS if col in falls]

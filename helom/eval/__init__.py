@@ -1,0 +1,7 @@
+"""Evaluation of exported policies, inside the package (scripts are thin CLIs over it).
+
+Controller tracking (paper Table II, issue 12): `rows` (what is commanded and which rows are reported),
+`stats` (errors, bins, the result rows), `tracking` (the mujoco_warp env, every row in one batched
+pass), `deployed` (the same rows through `helom.deploy` in plain MuJoCo), `report` (one call for either
+back end, the printed table, the error-vs-command figure).
+"""
