@@ -2,8 +2,9 @@
 termination.
 
 Each `r_*` kernel writes its *unweighted* value into column `term_col` of `terms_out`
-(nworld, nterms); `planner_reward_sum` forms reward = sum_k weight_k * dt_k * term_k and adds the
-same weighted values to `episode_sum` (nworld, nterms), zeroed per world by `reset_planner_reward`.
+(nworld, nterms); `planner_reward_sum` forms reward = sum_k weight_k * dt_k * term_k, the same sum
+per group of terms (`group_reward`, one column per critic) and adds the weighted values to
+`episode_sum` (nworld, nterms), zeroed per world by `reset_planner_reward`.
 
 Quantities (all world frame, flat ground at z = 0):
 - object pose / velocity from its free joint: qpos (position, (w,x,y,z) quaternion), qvel[0:3]
@@ -433,19 +434,28 @@ def planner_reward_sum(
     # Model:
     weight: wp.array[float],
     term_dt: wp.array[float],
+    term_group: wp.array[int],
     # Data in:
     terms_in: wp.array2d[float],
     # Data out:
     reward_out: wp.array[float],
+    group_reward_out: wp.array2d[float],
     episode_sum_out: wp.array2d[float],
 ):
-    """reward = sum_k weight_k * dt_k * term_k; episode_sum += each weighted term. Launch (nworld,)."""
+    """The one planner-reward sum, launch (nworld,): with r_k = weight_k * dt_k * term_k,
+    reward = sum_k r_k, group_reward[:, g] = sum of the r_k of the terms with term_group g (one
+    column per critic; a term of group -1 counts in the total only) and episode_sum += r_k."""
     worldid = wp.tid()
+    for g in range(group_reward_out.shape[1]):
+        group_reward_out[worldid, g] = 0.0
     total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
     for k in range(terms_in.shape[1]):
         r = weight[k] * term_dt[k] * terms_in[worldid, k]
         episode_sum_out[worldid, k] = episode_sum_out[worldid, k] + r
         total += r
+        g = term_group[k]
+        if g >= 0:
+            group_reward_out[worldid, g] = group_reward_out[worldid, g] + r
     reward_out[worldid] = total
 
 
@@ -549,8 +559,10 @@ def _check_shape(owner: str, name: str, arr: wp.array, shape: tuple[int, ...]) -
 
 
 class PlannerReward:
-    """Owns `terms` (nworld, 10), `reward` (nworld,), `episode_sum` (nworld, 10), `d_task` (nworld,)
-    and `foot_dist` (nworld, nfoot), each with a `*_torch` view. Columns follow PLANNER_REWARD_TERMS.
+    """Owns `terms` (nworld, 10), `reward` (nworld,), `group_reward` (nworld, ngroup), `episode_sum`
+    (nworld, 10), `d_task` (nworld,) and `foot_dist` (nworld, nfoot), each with a `*_torch` view.
+    Columns follow PLANNER_REWARD_TERMS; `term_group` (10,) gives each term's column of
+    `group_reward` (default: one group, the total).
 
     Per control step: `PlannerTermination.compute` (success), then `compute`, read the episode sums
     for logging, then `reset(mask, qpos, target)` for the worlds that were reset (after their new
@@ -570,6 +582,7 @@ class PlannerReward:
         object_geomid: Sequence[int] | np.ndarray,
         action_low: np.ndarray,
         action_high: np.ndarray,
+        term_group: Sequence[int] | np.ndarray | None = None,
         device: wp.DeviceLike = None,
     ) -> None:
         owner = "PlannerReward"
@@ -594,15 +607,25 @@ class PlannerReward:
         self.action_high = wp.array(hi, dtype=float, device=self.device)
         self.weight = wp.array(cfg.weights(), dtype=float, device=self.device)
         self.term_dt = wp.array(cfg.term_dt(), dtype=float, device=self.device)
-
         nterm = len(PLANNER_REWARD_TERMS)
+        group = np.zeros(nterm, np.int32) if term_group is None else np.asarray(term_group)
+        if group.shape != (nterm,) or not np.issubdtype(group.dtype, np.integer) or (group < -1).any():
+            raise ValueError(
+                f"kernels/planner_rewards.py {owner}: term_group must be ({nterm},) ints >= -1 (one per "
+                f"term of PLANNER_REWARD_TERMS, -1 = in no group), got {term_group!r}"
+            )
+        self.ngroup = int(group.max()) + 1 if (group >= 0).any() else 1
+        self.term_group = wp.array(group.astype(np.int32), dtype=int, device=self.device)
+
         self.terms = wp.zeros((nworld, nterm), dtype=float, device=self.device)
         self.reward = wp.zeros(nworld, dtype=float, device=self.device)
+        self.group_reward = wp.zeros((nworld, self.ngroup), dtype=float, device=self.device)
         self.episode_sum = wp.zeros((nworld, nterm), dtype=float, device=self.device)
         self.d_task = wp.full(nworld, cfg.d_task_min, dtype=float, device=self.device)
         self.foot_dist = wp.zeros((nworld, self.nfoot), dtype=float, device=self.device)
         self.terms_torch: torch.Tensor = wp.to_torch(self.terms)
         self.reward_torch: torch.Tensor = wp.to_torch(self.reward)
+        self.group_reward_torch: torch.Tensor = wp.to_torch(self.group_reward)
         self.episode_sum_torch: torch.Tensor = wp.to_torch(self.episode_sum)
         self.d_task_torch: torch.Tensor = wp.to_torch(self.d_task)
         self.foot_dist_torch: torch.Tensor = wp.to_torch(self.foot_dist)
@@ -616,7 +639,7 @@ class PlannerReward:
         last_action: wp.array,
         success: wp.array,
     ) -> None:
-        """Every term, the weighted reward and the episode sums (once per control step).
+        """Every term, the weighted reward (total and per group) and the episode sums (once per step).
 
         Reads mujoco_warp Model `m` (geom_type, geom_size, geom_aabb) and Data `d` (qpos, qvel,
         site_xpos, geom_xpos, geom_xmat); `target` (nworld, 3) world x*, y*, yaw*; `action` /
@@ -679,8 +702,8 @@ class PlannerReward:
         wp.launch(
             planner_reward_sum,
             dim=n,
-            inputs=[self.weight, self.term_dt, self.terms],
-            outputs=[self.reward, self.episode_sum],
+            inputs=[self.weight, self.term_dt, self.term_group, self.terms],
+            outputs=[self.reward, self.group_reward, self.episode_sum],
             device=dev,
         )
 

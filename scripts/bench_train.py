@@ -6,7 +6,9 @@
 Builds the same runner as `scripts/train.py` (default PPO config: 24 steps per env, 5 epochs x 4
 mini-batches), runs `--warmup` iterations (CUDA graph capture, allocator warm-up), then times
 `--iterations` more with the device synchronized at both ends. Each row says whether the env's step
-ran as CUDA graphs (`cuda_graphs`: false on the CPU, or after a failed capture).
+ran as CUDA graphs (`cuda_graphs`: false on the CPU, or after failed captures) and how (`graph_mode`:
+"graph" = the whole step one graph, the planner's frozen controller network included; "segments" =
+Warp graphs around an eager network, after a failed whole-step capture; "eager").
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ def bench(
             from helom.envs.planner_train import build_planner
 
             runner, env = build_planner(device, num_envs, a, Path(tmp))
-            sim = env.inner.sim
+            sim = env.core.sim
         else:
             runner, env = train.build_controller(device, num_envs, a, Path(tmp))
             sim = env.sim
@@ -54,11 +56,12 @@ def bench(
         wp.synchronize_device(sim.device)
         dt = time.perf_counter() - t0
         steps = runner.total_env_steps - steps0
-        used_graphs = bool(env._use_graph)  # False after a failed capture (PlannerEnv falls back)
+        used_graphs, mode = bool(env.uses_cuda_graphs), env.graph_mode  # after any capture fallback
         steps_per_env = runner.cfg.num_steps_per_env
     return {
         "stage": stage,
         "cuda_graphs": used_graphs,
+        "graph_mode": mode,
         "num_envs": num_envs,
         "device": device,
         "iterations": iterations,

@@ -1,6 +1,6 @@
-"""Convert the real actuator logs (shared/data/real) to the measured-log format.
+"""Convert the real actuator logs (data/real; sources in data/README.md) to the measured-log format.
 
-    python scripts/convert_real_logs.py [--real ../shared/data/real] --out DIR
+    python scripts/convert_real_logs.py [--real data/real] --out DIR
 
 BAM pendulum JSON -> one .npz per file, with a nominal bench MJCF per configuration written to
 assets/benches/; the HEBI X-series CSV -> one .npz (assets/benches/hebi_x5_1_unloaded.xml).
@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.convert import convert_all  # noqa: E402
 
-DEFAULT_REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"
+DEFAULT_REAL = Path(__file__).resolve().parents[1] / "data" / "real"
 
 
 def main(argv: list[str] | None = None) -> int:

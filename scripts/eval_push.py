@@ -180,7 +180,7 @@ def run_episodes(
     env = PlannerEnv(cfg, controller)
     dev = env.device
     disturbed_t = wp.to_torch(env.disturbed)
-    qpos_t, adr = wp.to_torch(env.inner.sim.d.qpos), env.object_qposadr
+    qpos_t, adr = wp.to_torch(env.core.sim.d.qpos), env.object_qposadr
 
     def goal_error() -> tuple[torch.Tensor, torch.Tensor]:
         # How far a failing method got: the object's distance and |yaw error| to its target.

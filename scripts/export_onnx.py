@@ -5,8 +5,8 @@
 writes policy.onnx beside policy.pt (inputs "obs" (B, obs_dim), "history" (B, H, obs_dim); output
 "actions"), runs both on the same random inputs (onnx's reference evaluator: no onnxruntime needed) and
 records the ONNX file and the largest difference in the sidecar (`policy.onnx`, `policy.onnx_check`). Training
-exports ONNX itself when the `onnx` package is there (`pip install -e ".[dev]"`); this is for policies
-exported where it was not.
+exports ONNX itself when the `onnx` package is there (a default dependency: `pip install -e .`); this
+is for policies exported where it was not.
 """
 
 from __future__ import annotations

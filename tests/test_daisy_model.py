@@ -1,6 +1,7 @@
 """The Daisy MJCF against HEBI's descriptions (plain MuJoCo, no Warp)."""
 
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -133,10 +134,56 @@ def test_stands_five_seconds_under_pd():
     assert {f"L{n}_foot" for n in range(1, 7)} <= feet and "chassis" not in feet
 
 
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def mjcf_diff(a: str, b: str, rel: float = 1e-5, abs_: float = 1e-6) -> str | None:
+    """Where two MJCF texts differ beyond `rel`/`abs_` in a number or at all in the text around them.
+
+    The settled `home` keyframe comes from 3 s of simulation: its last printed digits (and values
+    near 0, e.g. -2.3e-16 vs -1.4e-16) depend on the CPU's floating point, so numbers are compared
+    with a tolerance and everything else exactly.
+    """
+    text_a, text_b = _NUMBER.split(a), _NUMBER.split(b)
+    num_a, num_b = _NUMBER.findall(a), _NUMBER.findall(b)
+    if len(num_a) != len(num_b):
+        return f"{len(num_a)} vs {len(num_b)} numbers"
+    if text_a != text_b:
+        i = next(i for i, (x, y) in enumerate(zip(text_a, text_b, strict=True)) if x != y)
+        return f"text differs: {text_a[i][:60]!r} vs {text_b[i][:60]!r}"
+    for i, (x, y) in enumerate(zip(num_a, num_b, strict=True)):
+        if not math.isclose(float(x), float(y), rel_tol=rel, abs_tol=abs_):
+            return f"number {i} differs: {x} vs {y} after {text_a[i][-60:]!r}"
+    return None
+
+
+def test_mjcf_diff_tolerates_digits_only():
+    base = '<key qpos="0 0 0.218981 -2.34954e-16"/>'
+    assert mjcf_diff(base, '<key qpos="0 0 0.218982 -1.36855e-16"/>') is None
+    assert "number 2" in mjcf_diff(base, '<key qpos="0 0 0.2191 -1.36855e-16"/>')
+    assert "text differs" in mjcf_diff(base, '<key qvel="0 0 0.218981 -2.34954e-16"/>')
+
+
+def test_scene_xml_stands_five_seconds():
+    """assets/daisy/scene.xml (Menagerie convention: includes daisy.xml) with plain MuJoCo only."""
+    m = mujoco.MjModel.from_xml_path(str(DAISY_XML.parent / "scene.xml"))
+    assert m.nlight >= 1 and mujoco.mjtTexture.mjTEXTURE_SKYBOX in list(m.tex_type)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    h0 = d.qpos[2]
+    for _ in range(int(5.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    assert abs(d.qpos[2] - h0) < 0.02 and np.abs(d.qvel).max() < 0.05
+    pairs = {tuple(sorted((m.geom(c.geom[0]).name, m.geom(c.geom[1]).name))) for c in d.contact[: d.ncon]}
+    assert {(f"L{n}_foot", "floor") for n in range(1, 7)} <= pairs
+    assert all("chassis" not in p for p in pairs)
+
+
 def test_committed_xml_is_generated(tmp_path):
     from scripts.build_daisy import generate
 
-    assert generate() == DAISY_XML.read_text(), "assets/daisy/daisy.xml is stale: run scripts/build_daisy.py"
+    diff = mjcf_diff(generate(), DAISY_XML.read_text())
+    assert diff is None, f"assets/daisy/daisy.xml is stale ({diff}): run scripts/build_daisy.py"
 
 
 def test_bad_mjcf_names_the_file(tmp_path):

@@ -19,6 +19,11 @@ multiplied by its scale (then clipped to +-obs_clip when obs_clip > 0):
     command            (ncmd) u_cmd in `command_layout` order
 
 The action a (nj) maps to joint position targets q* = default_joint_pos + action_scale * clip(a).
+docs/DEPLOY.md is the contract in full: every field, its unit, frame and formula, the start state
+and the history. The file states those meanings too (each term's unit / frame / definition,
+"command_terms", "action_to_target", "start"; `helom.deploy.contract`), and reading a file that
+states another meaning fails. Files written before those fields existed still read (they are
+optional; commanded_feet then defaults to the first two foot_sites).
 Nothing here imports Warp: this module runs on the robot's computer.
 """
 
@@ -32,8 +37,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
+
+from helom.deploy.contract import (
+    ACTION_TO_TARGET,
+    BASE_FRAME,
+    TERM_INFO,
+    SidecarError,
+    StartState,
+    check_command_terms,
+    check_term_info,
+    check_text,
+    command_terms,
+    parse_start,
+)
 
 SIDECAR_FORMAT = "helom.policy/1"
 """Envelope format tag; equal to `helom.rl.export.SIDECAR_FORMAT` (a test checks it)."""
@@ -48,10 +65,6 @@ DEFAULT_OBS_SCALE = {"base_ang_vel": 0.25, "joint_vel": 0.05}
 """Training defaults (legged_gym conventions); terms not listed have scale 1."""
 
 HISTORY_INPUTS = ("frames", "flat")
-
-
-class SidecarError(ValueError):
-    """A sidecar is missing, malformed or inconsistent; the message names the file and the field."""
 
 
 @dataclass(frozen=True)
@@ -107,6 +120,13 @@ class Sidecar:
     """How the policy takes the history: "frames" (1, H, D) like `helom.rl.export`, or "flat" (1, H * D)."""
     obs_clip: float = 0.0
     """Clip every scaled observation element to [-obs_clip, obs_clip]; 0 disables clipping."""
+    base_body: str = ""
+    """Body of `base_joint`, whose frame is "the base frame" of every base-frame quantity ("" when
+    the file did not say)."""
+    commanded_feet: tuple[str, ...] = ()
+    """Sites whose targets the command sets: (p_lf site, p_rf site); () when the layout has none."""
+    start: StartState | None = None
+    """The state the policy starts from (None when the file did not say)."""
     policy: Mapping[str, Any] = field(default_factory=dict, compare=False)
     """The sidecar's "policy" object as read (network facts from the exporter); not part of "env"."""
 
@@ -143,9 +163,10 @@ class Sidecar:
         def num(v):
             return list(v) if isinstance(v, tuple) else v
 
-        return {
+        out = {
             "observation": [
-                {"name": t.name, "size": t.size, "scale": num(t.scale)} for t in self.observation
+                {"name": t.name, "size": t.size, "scale": num(t.scale), **TERM_INFO[t.name]}
+                for t in self.observation
             ],
             "obs_layout": [[t.name, t.size] for t in self.observation],
             "joint_names": list(self.joint_names),
@@ -164,7 +185,16 @@ class Sidecar:
             "base_joint": self.base_joint,
             "foot_sites": list(self.foot_sites),
             "obs_clip": self.obs_clip,
+            "command_terms": command_terms(self.command_layout),
+            "action_to_target": ACTION_TO_TARGET,
+            "base_frame": BASE_FRAME,
+            "commanded_feet": list(self.commanded_feet),
         }
+        if self.base_body:
+            out["base_body"] = self.base_body
+        if self.start is not None:
+            out["start"] = self.start.to_json()
+        return out
 
     @classmethod
     def from_env_info(
@@ -273,6 +303,7 @@ def _parse_observation(f: _Fields, nj: int, ncmd: int) -> tuple[ObsTerm, ...]:
         if isinstance(size, bool) or not isinstance(size, int) or size != expected[name]:
             raise f.err(f"{key}.size", f"term {name!r} has {expected[name]} elements here, got {size!r}")
         scale = _Fields({f"{key}.scale": item["scale"]}, f.where).float_or_floats(f"{key}.scale", size)
+        check_term_info(f"{f.where}: env.{key}", name, item)
         terms.append(ObsTerm(name, size, scale))
     return tuple(terms)
 
@@ -297,6 +328,14 @@ def _parse(env: Mapping[str, Any], policy: dict[str, Any], where: str) -> Sideca
     history_input = f.str_("history_input", default="frames")
     if history_input not in HISTORY_INPUTS:
         raise f.err("history_input", f"expected one of {HISTORY_INPUTS}, got {history_input!r}")
+    for key, want in (("action_to_target", ACTION_TO_TARGET), ("base_frame", BASE_FRAME)):
+        if key in env:
+            check_text(f"{where}: env.{key}", env[key], want)
+    if "command_terms" in env:
+        check_command_terms(f"{where}: env.command_terms", env["command_terms"], command_layout)
+    foot_sites = f.strs("foot_sites")
+    commanded_feet = _commanded_feet(f, command_layout, foot_sites)
+    start = parse_start(f"{where}: env.start", env["start"], nj) if "start" in env else None
     sc = Sidecar(
         observation=observation,
         joint_names=joint_names,
@@ -313,8 +352,11 @@ def _parse(env: Mapping[str, Any], policy: dict[str, Any], where: str) -> Sideca
         command_layout=command_layout,
         command_default=f.floats("command_default", ncmd),
         base_joint=f.str_("base_joint"),
-        foot_sites=f.strs("foot_sites"),
+        foot_sites=foot_sites,
         obs_clip=f.float_("obs_clip", nonneg=True, default=0.0),
+        base_body=f.str_("base_body") if "base_body" in env else "",
+        commanded_feet=commanded_feet,
+        start=start,
         policy=policy,
     )
     layout = env.get("obs_layout")
@@ -322,6 +364,23 @@ def _parse(env: Mapping[str, Any], policy: dict[str, Any], where: str) -> Sideca
         raise f.err("obs_layout", f"{layout!r} disagrees with env.observation")
     _check_policy(sc, policy, where)
     return sc
+
+
+def _commanded_feet(f: _Fields, layout: Sequence[str], foot_sites: tuple[str, ...]) -> tuple[str, ...]:
+    """(p_lf site, p_rf site) when the layout commands feet, else (); absent: foot_sites[:2]."""
+    wants = any(n.startswith(("p_lf_", "p_rf_")) for n in layout)
+    if "commanded_feet" not in f.obj:
+        return tuple(foot_sites[:2]) if wants else ()
+    if not wants:
+        if f.obj["commanded_feet"] != []:
+            raise f.err("commanded_feet", f"command_layout {list(layout)} commands no feet: expected []")
+        return ()
+    feet = f.strs("commanded_feet")
+    if len(feet) != 2 or not set(feet) <= set(foot_sites):
+        raise f.err(
+            "commanded_feet", f"expected 2 of foot_sites {list(foot_sites)} (p_lf, p_rf), got {list(feet)}"
+        )
+    return feet
 
 
 def _check_policy(sc: Sidecar, policy: dict[str, Any], where: str) -> None:
@@ -384,199 +443,14 @@ def write_sidecar(path: str | Path, sidecar: Sidecar, policy_info: Mapping[str, 
     return path
 
 
-# ---------------------------------------------------------------------------------------------
-# From a model
+# The builders from a model live in helom.deploy.sidecar_model; imported on first use (that module
+# imports this one).
+_FROM_MODEL = ("build_sidecar_from_model", "home_foot_positions", "joint_actuators")
 
 
-def _name2id(mjm: mujoco.MjModel, objtype: mujoco.mjtObj, name: str, what: str) -> int:
-    i = mujoco.mj_name2id(mjm, objtype, name)
-    if i < 0:
-        raise SidecarError(f"model: no {what} named {name!r}")
-    return i
+def __getattr__(name: str) -> Any:
+    if name in _FROM_MODEL:
+        from helom.deploy import sidecar_model
 
-
-def joint_actuators(mjm: mujoco.MjModel, joint_names: Sequence[str]) -> np.ndarray:
-    """Actuator id driving each named joint (exactly one joint-transmission actuator per joint)."""
-    ids = []
-    for name in joint_names:
-        jid = _name2id(mjm, mujoco.mjtObj.mjOBJ_JOINT, name, "joint")
-        act = [
-            a
-            for a in range(mjm.nu)
-            if int(mjm.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
-            and mjm.actuator_trnid[a, 0] == jid
-        ]
-        if len(act) != 1:
-            raise SidecarError(f"model: joint {name!r} needs exactly one actuator, found {len(act)}")
-        ids.append(act[0])
-    return np.asarray(ids, dtype=np.int64)
-
-
-def _one_or_many(values: np.ndarray) -> float | tuple[float, ...]:
-    values = np.asarray(values, dtype=np.float64)
-    if np.allclose(values, values[0], rtol=0, atol=1e-12):
-        return float(values[0])
-    return tuple(float(v) for v in values)
-
-
-def _scales(
-    obs_scale: Mapping[str, Any] | Sequence[float] | np.ndarray | None,
-    sizes: list[tuple[str, int]],
-) -> list[ObsTerm]:
-    n = sum(s for _, s in sizes)
-    if obs_scale is None:
-        obs_scale = DEFAULT_OBS_SCALE
-    if isinstance(obs_scale, Mapping):
-        unknown = set(obs_scale) - {name for name, _ in sizes}
-        if unknown:
-            raise SidecarError(f"obs_scale: unknown terms {sorted(unknown)}; known: {list(OBS_TERMS)}")
-        out = []
-        for name, size in sizes:
-            s = obs_scale.get(name, 1.0)
-            if np.ndim(s) == 0:
-                out.append(ObsTerm(name, size, float(s)))
-            elif np.shape(s) == (size,):
-                out.append(ObsTerm(name, size, _one_or_many(s)))
-            else:
-                raise SidecarError(f"obs_scale[{name!r}]: expected a number or {size} numbers, got {s!r}")
-        return out
-    vec = np.asarray(obs_scale, dtype=np.float64)
-    if vec.shape != (n,):
-        raise SidecarError(f"obs_scale: expected a mapping term -> scale or ({n},) numbers, got {vec.shape}")
-    out, start = [], 0
-    for name, size in sizes:
-        out.append(ObsTerm(name, size, _one_or_many(vec[start : start + size])))
-        start += size
-    return out
-
-
-def home_foot_positions(
-    mjm: mujoco.MjModel,
-    base_joint: str,
-    joint_names: Sequence[str],
-    default_joint_pos: Sequence[float],
-    foot_sites: Sequence[str],
-    keyframe: str = "home",
-) -> np.ndarray:
-    """(nfoot, 3) feet in the base frame with the keyframe's base and the joints at q_default (the
-    targets, not the sagged keyframe angles), as the training env computes its default command."""
-    d = mujoco.MjData(mjm)
-    kid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, keyframe)
-    if kid >= 0:
-        mujoco.mj_resetDataKeyframe(mjm, d, kid)
-    jids = [_name2id(mjm, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in joint_names]
-    d.qpos[mjm.jnt_qposadr[jids]] = default_joint_pos
-    mujoco.mj_kinematics(mjm, d)
-    body = mjm.jnt_bodyid[_name2id(mjm, mujoco.mjtObj.mjOBJ_JOINT, base_joint, "joint")]
-    r = d.xmat[body].reshape(3, 3)
-    sites = [_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, s, "site") for s in foot_sites]
-    return np.array([(d.site_xpos[s] - d.xpos[body]) @ r for s in sites])
-
-
-def build_sidecar_from_model(
-    mjm: mujoco.MjModel,
-    obs_scale: Mapping[str, Any] | Sequence[float] | np.ndarray | None,
-    action_scale: float | Sequence[float],
-    action_clip: float,
-    *,
-    control_rate_hz: float = 50.0,
-    history_length: int = 11,
-    history_input: str = "frames",
-    joint_names: Sequence[str] | None = None,
-    base_joint: str | None = None,
-    foot_sites: Sequence[str] | None = None,
-    command_layout: Sequence[str] = COMMAND_LAYOUT,
-    command_default: Sequence[float] | None = None,
-    obs_clip: float = 0.0,
-    keyframe: str = "home",
-    policy_info: Mapping[str, Any] | None = None,
-) -> Sidecar:
-    """Sidecar of a Controller trained on `mjm` (the training scene), validated.
-
-    obs_scale: term name -> scale (float or per element; missing terms 1), the env's (obs_dim,) scale
-    vector in `OBS_TERMS` order, or None for `DEFAULT_OBS_SCALE`.
-    joint_names: default = the joints of the joint-transmission actuators, in actuator order.
-    base_joint: default = the model's first free joint. foot_sites: default = sites whose name ends in
-    "foot", in model order (Daisy: L1_foot..L6_foot; L1/L2 are the commanded front feet).
-    default_joint_pos: the keyframe's ctrl of each joint's actuator (Daisy's `home` ctrl).
-    kp / kd: from the actuators (gainprm[0], -biasprm[2]). physics_dt: mjm.opt.timestep, and
-    physics_substeps = 1 / (control_rate_hz * physics_dt), which must be an integer.
-    command_default: default = zeros, except p_lf_* / p_rf_* entries which get the home positions of
-    foot_sites[0] / foot_sites[1] in the base frame (see `home_foot_positions`).
-    """
-    if joint_names is None:
-        jids = [
-            int(mjm.actuator_trnid[a, 0])
-            for a in range(mjm.nu)
-            if int(mjm.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
-        ]
-        joint_names = [mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, j) for j in jids]
-    joint_names = list(joint_names)
-    acts = joint_actuators(mjm, joint_names)
-    if base_joint is None:
-        free = [j for j in range(mjm.njnt) if int(mjm.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
-        if not free:
-            raise SidecarError("model: no free joint for the base")
-        base_joint = mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, free[0])
-    if foot_sites is None:
-        foot_sites = [
-            mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_SITE, s)
-            for s in range(mjm.nsite)
-            if (mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_SITE, s) or "").endswith("foot")
-        ]
-    foot_sites = list(foot_sites)
-    kid = _name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, keyframe, "keyframe")
-    q_default = mjm.key_ctrl[kid][acts].astype(np.float64)
-
-    nj, ncmd = len(joint_names), len(command_layout)
-    sizes = [("base_ang_vel", 3), ("projected_gravity", 3), ("joint_pos", nj), ("joint_vel", nj)]
-    sizes += [("last_action", nj), ("command", ncmd)]
-    terms = _scales(obs_scale, sizes)
-
-    dt = float(mjm.opt.timestep)
-    substeps_f = 1.0 / (control_rate_hz * dt)
-    substeps = round(substeps_f)
-    if substeps < 1 or abs(substeps_f - substeps) > 1e-6:
-        raise SidecarError(
-            f"control_rate_hz: {control_rate_hz} Hz is not an integer number of model timesteps ({dt} s)"
-        )
-
-    if command_default is None:
-        cmd = np.zeros(ncmd)
-        named = {n: i for i, n in enumerate(command_layout)}
-        if any(n.startswith(("p_lf_", "p_rf_")) for n in command_layout):
-            if len(foot_sites) < 2:
-                raise SidecarError("foot_sites: need the two commanded front feet for command_default")
-            feet = home_foot_positions(mjm, base_joint, joint_names, q_default, foot_sites[:2], keyframe)
-            for f, prefix in enumerate(("p_lf_", "p_rf_")):
-                for k, axis in enumerate("xyz"):
-                    if prefix + axis in named:
-                        cmd[named[prefix + axis]] = feet[f, k]
-        command_default = cmd
-    cmd_default = np.asarray(command_default, dtype=np.float64)
-    if cmd_default.shape != (ncmd,):
-        raise SidecarError(f"command_default: expected {ncmd} numbers, got shape {cmd_default.shape}")
-
-    scale = action_scale if np.ndim(action_scale) == 0 else _one_or_many(np.asarray(action_scale))
-    sc = Sidecar(
-        observation=tuple(terms),
-        joint_names=tuple(joint_names),
-        default_joint_pos=tuple(float(x) for x in q_default),
-        action_scale=float(scale) if np.ndim(scale) == 0 else scale,
-        action_clip=float(action_clip),
-        control_rate_hz=float(control_rate_hz),
-        physics_substeps=int(substeps),
-        physics_dt=dt,
-        kp=_one_or_many(mjm.actuator_gainprm[acts, 0]),
-        kd=_one_or_many(-mjm.actuator_biasprm[acts, 2]),
-        history_length=int(history_length),
-        history_input=history_input,
-        command_layout=tuple(command_layout),
-        command_default=tuple(float(x) for x in cmd_default),
-        base_joint=str(base_joint),
-        foot_sites=tuple(foot_sites),
-        obs_clip=float(obs_clip),
-        policy=dict(policy_info or {}),
-    )
-    sc.validate("build_sidecar_from_model")
-    return sc
+        return getattr(sidecar_model, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -25,6 +25,7 @@ from typing import Any
 import torch
 
 from helom.envs.planner import REWARD_GROUPS, FrozenPolicy, PlannerEnv, PlannerEnvConfig
+from helom.rl.checkpoint_io import load_checkpoint
 from helom.rl.config import CriticConfig, RunnerConfig, apply_overrides, config_from_dict, planner_config
 from helom.rl.estimator import DreamWaQEstimator
 from helom.rl.export import ExportedPolicy
@@ -99,7 +100,7 @@ def load_frozen_policy(path: str | Path, device: str | torch.device = "cpu") -> 
 
 
 def _policy_from_checkpoint(path: Path, device: torch.device) -> FrozenPolicy:
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    ckpt = load_checkpoint(path, f"a TorchScript policy or a {CHECKPOINT_FORMAT} checkpoint")  # weights_only
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path}: neither a TorchScript policy nor a {CHECKPOINT_FORMAT} checkpoint")
     cfg = config_from_dict(RunnerConfig, ckpt["config"])

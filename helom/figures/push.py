@@ -164,7 +164,7 @@ def setup_scenarios(env, scenarios: list[Scenario]) -> None:
         raise ValueError("setup_scenarios: irregular scenarios need an env built with irregular_object")
     if not env.primitive and shapes != {IRREGULAR_SHAPE}:
         raise ValueError("setup_scenarios: an irregular-object env takes irregular scenarios only")
-    sim = env.inner.sim
+    sim = env.core.sim
     mjm = sim.mjm
     if env.primitive:
         types = np.array([CYLINDER if s.shape == CYLINDER_SHAPE else BOX for s in scenarios], np.int32)
@@ -190,7 +190,7 @@ def setup_scenarios(env, scenarios: list[Scenario]) -> None:
             env.box_geom,
             env.cylinder_geom,
             env.ground_geom,
-            friction_average=bool(env._friction_average),
+            friction_average=bool(env.friction_average),
         )
         apply_object_batch(sim.m, arrays)
         env.object_type.assign(types)
@@ -203,8 +203,8 @@ def setup_scenarios(env, scenarios: list[Scenario]) -> None:
     qpos = sim.d.qpos.numpy()
     qvel = sim.d.qvel.numpy()
     target = np.zeros((n, 3), np.float32)
-    bq, oq = env.inner.base_qposadr, env.object_qposadr
-    bv, ov = env.inner.base_dofadr, env.object_dofadr
+    bq, oq = env.core.base_qposadr, env.object_qposadr
+    bv, ov = env.core.base_dofadr, env.object_dofadr
     for w, s in enumerate(scenarios):
         ryaw = math.radians(s.robot_yaw)
         oyaw = ryaw + math.radians(s.object_yaw)
@@ -231,7 +231,7 @@ def setup_scenarios(env, scenarios: list[Scenario]) -> None:
         sim.d.qvel.assign(qvel)
         env.target.assign(target)
         env.reward.reset(wp.ones(n, dtype=int), sim.d.qpos, env.target)
-        env._observe()  # o_0^p of the scripted state (the env's reset computed it for its own draw)
+        env.observe()  # o_0^p of the scripted state (the env's reset computed it for its own draw)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -352,7 +352,7 @@ def run_push(
     obs = env.reset()
     setup_scenarios(env, scenarios)
     obs = {"policy": env.obs.obs_torch}
-    sim = env.inner.sim
+    sim = env.core.sim
     steps = min(int(round(seconds / env.dt)), env.max_episode_length)
     hold = int(round(hold_after_success / env.dt))
     geom_size = sim.m.geom_size.numpy()
@@ -367,7 +367,7 @@ def run_push(
             target=env.target.numpy()[w].astype(np.float64),
             object_type=int(types[w]),
             object_size=size[w],
-            base_qposadr=env.inner.base_qposadr,
+            base_qposadr=env.core.base_qposadr,
             object_qposadr=env.object_qposadr,
             geom_size=geom_size[w % geom_size.shape[0]].astype(np.float64) if env.primitive else None,
         )

@@ -1,6 +1,6 @@
 """The sim-to-real gap workflow's before/after plot on one real BAM recording.
 
-The BAM JSON (shared/data/real, read only) is converted with `helom.sim2real.convert.convert_bam`
+The BAM JSON (data/real in this repository, read only) is converted with `helom.sim2real.convert.convert_bam`
 (its bench MJCF goes to a temporary folder, never to the tracked assets/benches), then
 `run_workflow` replays it, names effects and replays the held-out last 30 % with the nominal and
 the updated model. Its plots `heldout_traces.png` (measured vs nominal vs updated: the
@@ -19,7 +19,7 @@ from helom import REPO_ROOT
 from helom.figures.common import Context, Skip, file_record, write_json
 
 NAME = "sim2real_gap"
-DEFAULT_BAM = REPO_ROOT.parent / "shared" / "data" / "real" / "bam_xl330" / "2026-01-15_10h28m32.json"
+DEFAULT_BAM = REPO_ROOT / "data" / "real" / "bam_xl330" / "2026-01-15_10h28m32.json"
 """An XL330 sin_time_square log at kp 100: the trajectory that drives the servo into its limits."""
 SEGMENT_S = 0.5
 PLOTS = {"heldout_traces.png": f"{NAME}.png", "residual_by_regime.png": f"{NAME}_regimes.png"}

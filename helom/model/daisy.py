@@ -1,6 +1,6 @@
 """MJCF of HEBI's Daisy hexapod, built from HEBI's public descriptions.
 
-Sources (see ../shared/reference/hebi_daisy): Daisy.hrdf (leg mounts, chassis), daisyLeg-*.hrdf
+Sources (copied in data/hebi_daisy): Daisy.hrdf (leg mounts, chassis), daisyLeg-*.hrdf
 (chain X8-9 -> X5 heavy bracket -> X8-16 -> X5 link 0.325 (twist pi) -> X8-9 -> X5 link 0.325
 (twist 0) -> foot), actuator/bracket/link xacros (masses, actuator COM and inertia) and NOTES.md
 (torque/speed/joint limits, stance).  `build_daisy_xml()` is the single source of

@@ -247,11 +247,12 @@ def load_training_state(runner: Any, path: str | os.PathLike) -> None:
     """Resume on a rank other than 0 from rank 0's checkpoint: networks, normalizers, optimizers, lr,
     iteration and step count. The env state and RNG streams in the file are rank 0's, so this rank keeps
     its own (its worlds restart: a multi-rank resume is not bit-exact)."""
+    from .checkpoint_io import CheckpointError, load_checkpoint
     from .runner import CHECKPOINT_FORMAT
 
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    ckpt = load_checkpoint(path, f"a {CHECKPOINT_FORMAT} training checkpoint")  # weights_only=True
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint")
+        raise CheckpointError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint (no matching 'format' key)")
     runner.alg.load_state_dict(ckpt["alg"], load_optimizer=True)
     runner.iteration = int(ckpt["iteration"])
     runner.total_env_steps = int(ckpt["total_env_steps"])

@@ -28,6 +28,15 @@ from .models import ActorCritic
 from .normalizer import EmpiricalNormalizer
 
 SIDECAR_FORMAT = "helom.policy/1"
+
+POLICY_IO = {
+    "dtype": "float32",
+    "history_order": "oldest first, history[:, -1] is obs; rows reset to the new obs on episode start",
+    "output": "action mean a (deterministic), before the env's clip and scale (env.action_to_target)",
+    "normalization": "folded into the first layers: feed raw observations",
+}
+"""The fixed facts of the exported module's inputs and output, in every sidecar's "policy" object
+(docs/DEPLOY.md); `scripts/update_sidecar.py` writes them into sidecars exported before they existed."""
 _ONNX_ERROR = getattr(torch.onnx, "OnnxExporterError", RuntimeError)
 
 
@@ -112,7 +121,7 @@ def export_onnx(
 ) -> Path | None:
     """ONNX export (inputs "obs", "history"; output "actions") of an ExportedPolicy, or of a loaded
     TorchScript policy given `example` inputs; None with a warning when torch.onnx cannot run here (it
-    needs the `onnx` package: the `dev` extra installs it)."""
+    needs the `onnx` package, a default dependency of this project)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -219,13 +228,11 @@ def export_policy(
             "obs": ["batch", policy.obs_dim],
             "history": ["batch", policy.history_length, policy.obs_dim],
         },
-        "history_order": "oldest first, history[:, -1] is obs; rows reset to the new obs on episode start",
         "uses_history": policy.has_estimator,
         "obs_key": actor_critic.actor_obs_key,
         "obs_dim": policy.obs_dim,
         "num_actions": policy.num_actions,
-        "output": "action mean (deterministic), before the env's action scale/clip",
-        "normalization": "folded into the first layers: feed raw observations",
+        **POLICY_IO,
     }
     if policy.has_estimator:
         info["estimator"] = {

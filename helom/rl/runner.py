@@ -14,11 +14,13 @@ from typing import Any
 import numpy as np
 import torch
 
+from .checkpoint_io import CheckpointError, load_checkpoint, numpy_rng_state, set_numpy_rng_state
 from .config import RunnerConfig, config_to_dict
 from .env import VecEnv, check_env, check_obs
 from .estimator import DreamWaQEstimator
 from .history import ObservationHistory
 from .models import ActorCritic
+from .nonfinite import NONFINITE_STOP_FRACTION, NonfiniteGuard
 from .ppo import PPO
 
 CHECKPOINT_FORMAT = "helom.rl.checkpoint/1"
@@ -61,7 +63,7 @@ def set_seed(seed: int) -> None:
 def get_rng_state() -> dict[str, Any]:
     state: dict[str, Any] = {
         "python": random.getstate(),
-        "numpy": np.random.get_state(),  # noqa: NPY002
+        "numpy": numpy_rng_state(),  # tensors, so the file loads with weights_only=True
         "torch": torch.get_rng_state(),
     }
     if torch.cuda.is_available() and torch.cuda.is_initialized():
@@ -71,7 +73,7 @@ def get_rng_state() -> dict[str, Any]:
 
 def set_rng_state(state: dict[str, Any]) -> None:
     random.setstate(state["python"])
-    np.random.set_state(state["numpy"])  # noqa: NPY002
+    set_numpy_rng_state(state["numpy"])  # also the tuple that checkpoints before it stored
     torch.set_rng_state(state["torch"].cpu())
     if "cuda" in state and torch.cuda.is_available():
         cuda_states = state["cuda"]
@@ -154,6 +156,9 @@ class OnPolicyRunner:
             self.obs_history.reset(self._obs[mcfg.actor_obs_key])
 
         self.total_env_steps = 0
+        self.nonfinite_stop_fraction = NONFINITE_STOP_FRACTION
+        """With check_for_nan: stop when more than this fraction of the worlds went NaN/Inf in one
+        iteration; fewer are zeroed, ended, counted (Train/nonfinite_worlds) and training goes on."""
         self._ep_return = torch.zeros(self.num_envs, device=self.device)
         self._ep_length = torch.zeros(self.num_envs, device=self.device)
         self.metrics: list[dict[str, float | None]] = []
@@ -247,26 +252,28 @@ class OnPolicyRunner:
             entry[0] = entry[0] + value
             entry[1] += 1
 
+        # NaN/Inf: checked on the device each step (no sync), read with the statistics below.
+        guard = None
+        if cfg.check_for_nan:
+            guard = NonfiniteGuard(self.num_envs, dev, self.nonfinite_stop_fraction)
         with torch.inference_mode():
-            for step in range(cfg.num_steps_per_env):
+            for _ in range(cfg.num_steps_per_env):
                 history = self.obs_history.get() if self.obs_history is not None else None
                 actions = alg.act(self._obs, history)
-                if cfg.check_for_nan:
-                    self._check_finite(
-                        {"actions": actions}, f"iteration {it}, rollout step {step}, policy output"
-                    )
+                if guard is not None:
+                    actions = guard.clean_actions(actions)
                 obs, rewards, dones, extras = env.step(actions)
-                if cfg.check_for_nan:
-                    tensors = {f"obs[{k!r}]": obs[k] for k in self.obs_keys}
-                    tensors["rewards"] = rewards
-                    self._check_finite(tensors, f"iteration {it}, rollout step {step}, env.step()")
                 for k in self.obs_keys:
                     self._obs[k].copy_(obs[k])
+                rewards = rewards.to(dev)
                 dones = dones.to(dev).bool()
                 time_outs = extras.get("time_outs")
-                alg.process_env_step(
-                    rewards.to(dev), dones, time_outs.to(dev) if time_outs is not None else None
-                )
+                time_outs = time_outs.to(dev).bool() if time_outs is not None else None
+                if guard is not None:
+                    rewards, dones, time_outs = guard.clean_step(
+                        self._obs, rewards, dones, time_outs, extras.get("nonfinite")
+                    )
+                alg.process_env_step(rewards, dones, time_outs)
                 if self.obs_history is not None:
                     self.obs_history.push(self._obs[a_key], dones)
 
@@ -315,11 +322,20 @@ class OnPolicyRunner:
             names.append(f"Episode/{name}")
             vals.append(ep_sums[name][0] / ep_sums[name][1].clamp(min=1.0))
         vals += [ep_sums[name][1] for name in sum_names]  # counts last: they decide which are None
+        guard_vals = guard.counts() if guard is not None else []
+        vals += guard_vals
         floats = torch.stack([torch.as_tensor(v, dtype=torch.float32, device=dev) for v in vals]).tolist()
+        if guard is not None:
+            bad = guard.check(floats[len(floats) - len(guard_vals) :], f"iteration {it}")
+            del floats[len(floats) - len(guard_vals) :]
+            if "actions" in guard.flagged:
+                alg.storage.nan_to_num_()  # the stored actions of those worlds (rare: a few rows)
         counts = floats[len(floats) - len(sum_names) :]
         del floats[len(floats) - len(sum_names) :]
         n_done = floats.pop(3)
         out: dict[str, float | None] = dict(zip(names, floats, strict=True))
+        if guard is not None:
+            out["Train/nonfinite_worlds"] = float(bad)
         if n_done == 0:
             out["Train/mean_episode_return"] = None
             out["Train/mean_episode_length"] = None
@@ -329,6 +345,8 @@ class OnPolicyRunner:
         return out
 
     def _check_finite(self, tensors: dict[str, torch.Tensor], where: str) -> None:
+        """Raise if any value is NaN/Inf (one host sync): for one-off checks (the first observation);
+        the rollout uses `NonfiniteGuard` (device-side, read once per iteration)."""
         flags = torch.stack([torch.isfinite(t).all() for t in tensors.values()])
         if bool(flags.all()):
             return
@@ -369,6 +387,8 @@ class OnPolicyRunner:
             parts.append(f"L_smooth {f('Loss/L_smooth')}")
         if "Loss/estimator_vel" in rec:
             parts.append(f"est_vel {f('Loss/estimator_vel')}")
+        if rec.get("Train/nonfinite_worlds"):
+            parts.append(f"NaN/Inf worlds {f('Train/nonfinite_worlds', '.0f')}")
         parts += [f"lr {f('Policy/learning_rate', '.2e')}", f"{f('Perf/steps_per_s', '.0f')} steps/s"]
         return " | ".join(parts)
 
@@ -478,9 +498,9 @@ class OnPolicyRunner:
         networks, normalizers and estimator (evaluation, fine-tuning). Returns the saved `infos`."""
         path = Path(path)
         # On CPU: RNG states must stay CPU tensors; modules, optimizers and buffers copy to their device.
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        ckpt = load_checkpoint(path, f"a {CHECKPOINT_FORMAT} training checkpoint")
         if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint")
+            raise CheckpointError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint (no matching 'format' key)")
         self.alg.load_state_dict(ckpt["alg"], load_optimizer=resume)
         if not resume:
             return ckpt.get("infos")

@@ -104,6 +104,14 @@ class RolloutStorage:
         self.history = torch.zeros(T, N, *history_shape, device=dev) if history_shape is not None else None
         self.step = 0
 
+    def nan_to_num_(self) -> None:
+        """Replace NaN/Inf in every float buffer by 0, in place (a few non-finite rows, before an update)."""
+        bufs = [*self.obs.values(), self.actions, self.log_prob, self.mean, self.std, self.values]
+        bufs += [self.rewards, self.returns, self.advantages, self.actor_extra, self.history]
+        for b in bufs:
+            if b is not None:
+                torch.nan_to_num_(b, nan=0.0, posinf=0.0, neginf=0.0)
+
     @property
     def full(self) -> bool:
         return self.step == self.num_steps

@@ -1,9 +1,10 @@
 """Batched MuJoCo Warp simulation of the HeLoM scene: `nworld` worlds on the CPU or a GPU.
 
 One call of `BatchedSim.step()` advances one 50 Hz control step = `decimation` physics substeps.
-On a GPU those substeps are captured once into a CUDA graph and replayed, so a control step is a
-single graph launch with no host round trip. Torch sees the state and controls through zero-copy
-views (`BatchedSim.t`) that are created once and never rebound, which keeps the graph valid.
+On a GPU those substeps are captured once into a CUDA graph and replayed (`helom.sim.graph`), so a
+control step is a single graph launch with no host round trip. Envs call `substeps()` inside their
+own captured step instead. Torch sees the state and controls through zero-copy views
+(`BatchedSim.t`) that are created once and never rebound, which keeps the graphs valid.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import torch
 import warp as wp
 
 from helom.model.scene import SceneConfig, build_scene
-from helom.sim.device import cuda_graphs_enabled, resolve_device
+from helom.sim.device import resolve_device
+from helom.sim.graph import CapturedStep, graphs_enabled
 from helom.sim.reset import reset_state_kernel
 
 # Model fields given one row per world, so that tasks can randomize them (Table IV, object table).
@@ -58,7 +60,7 @@ class SimConfig:
     njmax: int = 256
     """Constraint rows allocated per world (pyramidal cone: 4 rows per contact, plus joint limits)."""
     use_graph: bool = True
-    """Capture the substeps in a CUDA graph (GPU only)."""
+    """Capture `step()`'s substeps in a CUDA graph (GPU only; envs capture their whole step instead)."""
     scene: SceneConfig = field(default_factory=SceneConfig)
     """What the scene contains."""
 
@@ -120,11 +122,19 @@ class BatchedSim:
         self.t.reset_qpos[:] = torch.as_tensor(mjm.key_qpos[self.home_key], device=self.torch_device)
         self.substep_hooks: list[Callable[[], None]] = []
         """Launched before every physics substep (e.g. an actuator network writing ctrl); captured."""
-        self._graph = None
-        self._use_graph = cfg.use_graph and cuda_graphs_enabled(self.device)
+        self.graph_version = 0
+        """Bumped by `invalidate_graph()`; every graph that holds `substeps()` re-captures on a change."""
+        self._step = CapturedStep(
+            "BatchedSim.step",
+            self.device,
+            [self.substeps],
+            enabled=cfg.use_graph and graphs_enabled(self.device),
+            version=lambda: self.graph_version,
+        )
 
     # ---- stepping ---------------------------------------------------------------------------------
-    def _substeps(self) -> None:
+    def substeps(self) -> None:
+        """The `decimation` physics substeps (hooks before each) as plain launches: for a caller's graph."""
         for _ in range(self.cfg.decimation):
             for hook in self.substep_hooks:
                 hook()
@@ -132,20 +142,12 @@ class BatchedSim:
 
     def step(self) -> None:
         """Advance every world by one control step (`decimation` physics steps)."""
-        with wp.ScopedDevice(self.device):
-            if not self._use_graph:
-                self._substeps()
-                return
-            if self._graph is None:
-                self._substeps()  # compiles every kernel before capture
-                with wp.ScopedCapture() as capture:
-                    self._substeps()
-                self._graph = capture.graph
-            wp.capture_launch(self._graph)
+        self._step()
 
     def invalidate_graph(self) -> None:
-        """Force a re-capture (after adding substep hooks or replacing model arrays)."""
-        self._graph = None
+        """Force a re-capture of every graph holding the substeps (after adding substep hooks or
+        replacing model arrays)."""
+        self.graph_version += 1
 
     def forward(self) -> None:
         """Recompute derived quantities (positions, sensors) of the current state without stepping."""

@@ -43,7 +43,7 @@ from kernels.actuator_sea import sea_substep_kernel
 
 __all__ = ["PerJoint", "StandIn", "StandInConfig", "attach_standin", "joint_type"]
 
-# HEBI's simulator gear ratios (shared/reference/hebi_daisy/NOTES.md), per Daisy joint type.
+# HEBI's simulator gear ratios (data/hebi_daisy/NOTES.md), per Daisy joint type.
 GEAR_RATIO = {"base": 762.22, "shoulder": 1462.22, "elbow": 762.22}  # X8-9, X8-16, X8-9
 PEAK_TORQUE = {"base": 20.0, "shoulder": 38.0, "elbow": 20.0}
 MAX_SPEED = {"base": 3.142, "shoulder": 1.571, "elbow": 3.142}

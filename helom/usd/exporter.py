@@ -28,6 +28,10 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 _DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
+_PRECISION = {
+    "double": (UsdGeom.XformOp.PrecisionDouble, Gf.Vec3d, Gf.Quatd),
+    "float": (UsdGeom.XformOp.PrecisionFloat, Gf.Vec3f, Gf.Quatf),
+}
 
 
 class UsdExportError(ValueError):
@@ -213,8 +217,10 @@ def export_rollout_usd(
     min_size: float = 5e-3,
     target_pos: np.ndarray | None = None,
     target_quat: np.ndarray | None = None,
-    target_size: tuple[float, float, float] = (0.25, 0.25, 0.01),
+    target_size: tuple[float, float, float] | np.ndarray = (0.25, 0.25, 0.01),
     plane_size: float = 10.0,
+    doc: str | None = None,
+    sample_precision: str = "double",
 ) -> Path:
     """Write the rollout to `path` (.usda text or .usd/.usdc binary) and return the path.
 
@@ -223,8 +229,16 @@ def export_rollout_usd(
     `world_offsets` (nworld, 3) places the worlds; default: a grid `spacing` apart (0 overlays them).
     `geom_size` (ngeom, 3) or (nworld, ngeom, 3) overrides mjm.geom_size (per-world object sizes).
     `target_pos` (T, [nworld,] 3) and `target_quat` (..., 4) add a time-sampled target marker
-    (static if given without the T axis).
+    (static if given without the T axis); `target_size` its half extents, (3,) or (nworld, 3).
+    `doc` goes to the root layer's documentation (what the stage shows, where it came from).
+    `sample_precision` "float" stores the time-sampled body poses in 32 bits (half the file; 0.1 um at
+    1 m, plenty to look at) instead of "double".
     """
+    if sample_precision not in _PRECISION:
+        raise UsdExportError(
+            f"sample_precision: expected one of {sorted(_PRECISION)}, got {sample_precision!r}"
+        )
+    prec, vec3, quat = _PRECISION[sample_precision]
     if dt <= 0:
         raise UsdExportError(f"dt: expected a positive control period, got {dt}")
     xp = np.asarray(xpos, dtype=np.float64)
@@ -257,6 +271,10 @@ def export_rollout_usd(
         tpos = _as_batched("target_pos", target_pos, t, nworld, (3,))
         tq = np.array([1.0, 0, 0, 0]) if target_quat is None else target_quat
         tquat = _unit_quat("target_quat", _as_batched("target_quat", tq, t, nworld, (4,)))
+        tsize = np.asarray(target_size, dtype=np.float64)
+        if tsize.shape not in ((3,), (nworld, 3)):
+            raise UsdExportError(f"target_size: expected (3,) or ({nworld}, 3), got {tsize.shape}")
+        tsize = np.broadcast_to(tsize, (nworld, 3))
 
     def visible(g: int, w: int) -> bool:
         if mjm.geom_group[g] not in geom_groups or _color(mjm, g)[3] <= 0:
@@ -269,6 +287,8 @@ def export_rollout_usd(
     if path.suffix not in (".usd", ".usda", ".usdc"):
         raise UsdExportError(f"path {path}: expected a .usd, .usda or .usdc file name")
     stage = Usd.Stage.CreateInMemory()
+    if doc:
+        stage.GetRootLayer().documentation = doc
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     stage.SetTimeCodesPerSecond(1.0 / dt)
@@ -301,17 +321,17 @@ def export_rollout_usd(
             bpath = f"{wpath}/{body_names[b]}"
             bxf = UsdGeom.Xform.Define(stage, bpath)
             if b > 0:
-                top = bxf.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble)
-                oop = bxf.AddOrientOp(UsdGeom.XformOp.PrecisionDouble)
+                top = bxf.AddTranslateOp(prec)
+                oop = bxf.AddOrientOp(prec)
                 for k in range(t):
-                    top.Set(Gf.Vec3d(*xp[k, w, b]), times[k])
+                    top.Set(vec3(*xp[k, w, b]), times[k])
                     q = xq[k, w, b]
-                    oop.Set(Gf.Quatd(q[0], q[1], q[2], q[3]), times[k])
+                    oop.Set(quat(q[0], q[1], q[2], q[3]), times[k])
             for g in range(mjm.body_geomadr[b], mjm.body_geomadr[b] + mjm.body_geomnum[b]):
                 if visible(g, w):
                     _write_geom(stage, mjm, g, bpath, geom_names[g], gsize[w, g], protos, plane_size)
         if tpos is not None:
-            _write_target(stage, f"{wpath}/target", tpos[:, w], tquat[:, w], target_size, times)
+            _write_target(stage, f"{wpath}/target", tpos[:, w], tquat[:, w], tsize[w], times)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".tmp-{path.name}")  # exported whole, then renamed: never half a file
     if not stage.GetRootLayer().Export(str(tmp)):

@@ -1,17 +1,63 @@
 """Write a light copy of a training checkpoint: networks, optimizers, normalizers, iteration, RNG.
 
-    python scripts/device/light_checkpoint.py RUN/model_500.pt OUT/model_light.pt
+    python scripts/device/light_checkpoint.py RUN/model_500.pt OUT/model_light.pt [--full]
 The full checkpoint also carries every world's simulator state, observations and history (tens of MB
 at 4096 worlds, over the 16 MB a file may bring back from the GPU machine); `scripts/train.py --resume`
 accepts the light one and continues training, though not bit-exactly (the envs restart).
+The copy holds only tensors, numbers, strings and containers (`torch.load(..., weights_only=True)`
+reads it with no allow-list): a numpy RNG state from a checkpoint written before helom.rl.checkpoint_io
+is rewritten as tensors. `--full` keeps the simulator state: a plain conversion of such a checkpoint.
 """
 
+import argparse
 import sys
+from pathlib import Path
 
 import torch
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from helom.rl.checkpoint_io import CheckpointError, load_checkpoint  # noqa: E402
+from helom.rl.runner import CHECKPOINT_FORMAT  # noqa: E402
+
+
+def light_copy(src: Path, dst: Path, full: bool = False) -> Path:
+    ckpt = load_checkpoint(src, f"a {CHECKPOINT_FORMAT} training checkpoint")
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{src}: not a {CHECKPOINT_FORMAT} checkpoint (no matching 'format' key)")
+    if not full:
+        ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
+    rng = ckpt.get("rng", {})
+    if isinstance(rng.get("numpy"), tuple):  # legacy np.random.get_state(): (name, uint32 keys, pos, ...)
+        name, keys, pos, has_gauss, cached = rng["numpy"]
+        rng["numpy"] = {
+            "bit_generator": str(name),
+            "keys": torch.as_tensor(keys.astype("int64")),
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "cached_gaussian": float(cached),
+        }
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(dst.name + ".tmp")
+    torch.save(ckpt, tmp)
+    tmp.replace(dst)
+    return dst
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("src", type=Path)
+    ap.add_argument("dst", type=Path)
+    ap.add_argument("--full", action="store_true", help="keep the simulator state (convert only)")
+    a = ap.parse_args(argv)
+    try:
+        light_copy(a.src, a.dst, a.full)
+    except CheckpointError as e:
+        print(f"light_checkpoint: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
 if __name__ == "__main__":
-    src, dst = sys.argv[1:3]
-    ckpt = torch.load(src, map_location="cpu", weights_only=False)
-    ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
-    torch.save(ckpt, dst)
+    sys.exit(main())

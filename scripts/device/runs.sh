@@ -21,7 +21,7 @@ while [ $# -ge 2 ]; do
     cp "$seed_ckpt" "$run/model_light.pt" && last=$run/model_light.pt && echo "$name: continues $seed_ckpt"
   fi
   [ -n "$last" ] && resume="--resume $last"
-  wc -l <"$run/train.log" 2>/dev/null >"$run/.since_line" || echo 0 >"$run/.since_line"
+  if [ -f "$run/train.log" ]; then wc -l <"$run/train.log" >"$run/.since_line"; else echo 0 >"$run/.since_line"; fi
   echo "$args" >"$run/.args"
   # shellcheck disable=SC2086  # args is a word list on purpose
   python scripts/train.py --device "${DEVICE:-cuda}" --max-minutes "${MINUTES:-8}" --save-interval "${CHUNK:-50}" \

@@ -159,6 +159,37 @@ def _mutations():
             lambda env, pol: pol.__setitem__("estimator", {"history_length": 5}),
             "policy.estimator.history_length is 5",
         ),
+        # the contract's stated meanings (helom.deploy.contract) must be the implemented ones
+        ("term frame", term(0, "frame", "world"), "env.observation[0].frame: 'world' is not what"),
+        ("term unit", term(3, "unit", "deg/s"), "env.observation[3].unit: 'deg/s' is not what"),
+        ("action formula", put("action_to_target", "q = a"), "env.action_to_target: 'q = a' is not what"),
+        ("base frame", put("base_frame", "world"), "env.base_frame: 'world' is not what"),
+        (
+            "command terms",
+            lambda env, pol: env["command_terms"][0].__setitem__("frame", "world"),
+            "env.command_terms[0].frame",
+        ),
+        ("command terms order", put("command_terms", []), "env.command_terms: expected 9 entries"),
+        (
+            "commanded feet",
+            put("commanded_feet", ["L1_foot", "L9_foot"]),
+            "env.commanded_feet: expected 2 of",
+        ),
+        (
+            "start quat",
+            lambda env, pol: env["start"].__setitem__("base_quat", [1.0, 1.0, 0.0, 0.0]),
+            "env.start.base_quat: not a unit quaternion",
+        ),
+        (
+            "start joints",
+            lambda env, pol: env["start"].__setitem__("joint_pos", [0.0] * 17),
+            "env.start.joint_pos: expected a list of 18 numbers",
+        ),
+        (
+            "start history",
+            lambda env, pol: env["start"].__setitem__("history", "zeros"),
+            "env.start.history: 'zeros' is not what",
+        ),
     ]
 
 
@@ -172,6 +203,50 @@ def test_bad_sidecars_raise_naming_file_and_field(tmp_path, sidecar, case):
     with pytest.raises(SidecarError) as err:
         read_sidecar(path)
     assert str(path) in str(err.value) and message in str(err.value), str(err.value)
+
+
+def test_contract_fields_and_older_sidecars(tmp_path, mjm, sidecar):
+    env = sidecar.env_info()
+    assert env["commanded_feet"] == ["L1_foot", "L2_foot"] and env["base_body"] == "base"
+    home = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, "home")
+    np.testing.assert_allclose(env["start"]["joint_pos"], mjm.key_qpos[home][7:])
+    np.testing.assert_allclose(env["start"]["base_pos"], mjm.key_qpos[home][:3])
+    assert [t["name"] for t in env["command_terms"]] == env["command_layout"]
+    # a file written before the contract fields: still reads, feet default to foot_sites[:2]
+    added = ("command_terms", "action_to_target", "base_frame", "commanded_feet", "base_body", "start")
+    for key in added:
+        env.pop(key)
+    for t in env["observation"]:
+        for key in ("unit", "frame", "definition"):
+            t.pop(key)
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps({"format": SIDECAR_FORMAT, "policy": {}, "env": env}))
+    old = read_sidecar(path)
+    assert old.commanded_feet == ("L1_foot", "L2_foot") and old.start is None and old.base_body == ""
+    assert dataclasses.replace(old, base_body=sidecar.base_body, start=sidecar.start) == sidecar
+
+
+def test_update_sidecar_script(tmp_path, sidecar):
+    from scripts.update_sidecar import main, updated_text
+
+    env = sidecar.env_info()
+    for key in ("command_terms", "action_to_target", "base_frame", "commanded_feet", "base_body", "start"):
+        env.pop(key)
+    path = tmp_path / "policy.json"
+    path.write_text(json.dumps({"format": SIDECAR_FORMAT, "policy": {"iteration": 7}, "env": env}))
+    assert main([str(path), "--check"]) == 1
+    assert main([str(path)]) == 0 and main([str(path), "--check"]) == 0
+    new = json.loads(path.read_text())
+    assert new["env"] == sidecar.env_info() and new["policy"]["iteration"] == 7
+    assert new["policy"]["dtype"] == "float32"
+    env["default_joint_pos"][0] += 0.01  # a number the model no longer gives: refused
+    path.write_text(json.dumps({"format": SIDECAR_FORMAT, "policy": {}, "env": env}))
+    with pytest.raises(SidecarError, match=r"policy\.json: env\.default_joint_pos from the model"):
+        updated_text(path)
+    # the committed controller's sidecar is up to date
+    committed = TRAINED_POLICY.with_suffix(".json")
+    if committed.is_file():
+        assert updated_text(committed) == committed.read_text()
 
 
 def test_bad_sidecar_files(tmp_path, sidecar):

@@ -118,3 +118,56 @@ def test_external_commands_are_kept():
     torch.testing.assert_close(env.commands.command_torch, cmd.expand(2, 9))
     torch.testing.assert_close(obs["policy"][:, 60:69], cmd.expand(2, 9))
     np.testing.assert_allclose(env.default_foot_pos[0, 1], -env.default_foot_pos[1, 1], atol=1e-6)
+
+
+def test_nonfinite_world_is_ended_reset_and_counted(env):
+    """A world whose physics state goes NaN ends its episode (not a time-out), gets zero reward and sums,
+    is reset inside the same step, and is reported in extras["nonfinite"]; the others step on."""
+    env.reset()
+    env.step(torch.zeros(4, 18))
+    total0 = int(env.nonfinite_total_t[0])
+    env.sim.t.qvel[1, :] = float("nan")
+    obs, rew, done, extras = env.step(torch.zeros(4, 18))
+    assert extras["nonfinite"].tolist() == [0, 1, 0, 0] and int(env.nonfinite_total_t[0]) == total0 + 1
+    assert bool(done[1]) and not bool(extras["time_outs"][1]) and float(rew[1]) == 0.0
+    assert torch.isfinite(rew).all() and not done[[0, 2, 3]].any()
+    assert torch.isfinite(obs["critic"]).all() and torch.isfinite(env.sim.t.qpos).all()
+    assert torch.isfinite(env.finished_sum_t).all() and float(env.finished_sum_t[1].abs().sum()) == 0.0
+    assert env.episode_step.numpy()[1] == 0 and env.sim.t.qpos[1, 2] > 0.15  # a fresh episode
+    obs, rew, done, extras = env.step(torch.zeros(4, 18))
+    assert not extras["nonfinite"].any() and torch.isfinite(obs["policy"]).all()
+
+
+@pytest.mark.parametrize(
+    "device",
+    [
+        "cpu",
+        pytest.param(
+            "cuda",
+            marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA"),
+        ),
+    ],
+)
+def test_graph_steps_match_eager_steps(device, monkeypatch):
+    """The step launched from its captured graph (Warp's CPU graphs here, a CUDA graph on a GPU) gives
+    the same states as the eager launches, resets included (a 3-step time limit)."""
+    runs = []
+    for graph in (False, True):
+        monkeypatch.setenv("HELOM_CUDA_GRAPH", ("cpu" if device == "cpu" else "1") if graph else "0")
+        cfg = ControllerEnvConfig(num_envs=3, seed=2, device=device, stagger_episodes=False)
+        cfg.termination = dataclasses.replace(cfg.termination, max_episode_steps=3)
+        e = ControllerEnv(cfg)
+        assert e.graph_mode == ("graph" if graph else "eager")
+        e.reset()
+        gen = torch.Generator().manual_seed(4)
+        out = []
+        for _ in range(5):
+            obs, rew, done, _ = e.step((torch.randn(3, 18, generator=gen) * 0.5).to(e.device))
+            out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, done, e.sim.t.qpos)])
+        assert e.graph_mode == ("graph" if graph else "eager")
+        runs.append(out)
+    assert any(bool(s[2].all()) for s in runs[0])
+    tol = {"rtol": 0, "atol": 0} if device == "cpu" else {"rtol": 1e-5, "atol": 1e-5}
+    for xs, ys in zip(*runs, strict=True):
+        for x, y in zip(xs, ys, strict=True):
+            torch.testing.assert_close(x, y, **tol)

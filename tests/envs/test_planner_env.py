@@ -1,4 +1,4 @@
-"""PlannerEnv (helom/envs/planner.py) and build_planner (helom/envs/planner_train.py) on Warp's CPU device.
+"""PlannerEnv (helom/envs/planner/) and build_planner (helom/envs/planner_train.py) on Warp's CPU device.
 
 The frozen controller is a small random network exported exactly as `OnPolicyRunner.export` does
 (TorchScript + sidecar with the Controller task's export_info), so the loading path is the real one.
@@ -45,7 +45,7 @@ from helom.rl.estimator import DreamWaQEstimator
 from helom.rl.export import export_policy
 from helom.rl.models import ActorCritic
 from kernels.planner_obs import pack_object_params
-from kernels.planner_rewards import PLANNER_REWARD_TERMS
+from kernels.planner_rewards import PLANNER_REWARD_TERMS, PlannerTerminationConfig
 
 N = 4
 COL = {name: k for k, name in enumerate(PLANNER_REWARD_TERMS)}
@@ -123,7 +123,7 @@ def test_shapes_and_keys(env):
         assert torch.isfinite(v).all()
     torch.testing.assert_close(obs["critic"][:, :81], obs["policy"])
     torch.testing.assert_close(obs["critic"][:, 81:], env.priv.priv_torch)
-    torch.testing.assert_close(obs["policy"][:, 12:], env.inner.obs.obs_torch)
+    torch.testing.assert_close(obs["policy"][:, 12:], env.core.obs.obs_torch)
     # the reward columns are the group sums of the weighted terms
     w = env.reward.cfg.weights() * env.reward.cfg.term_dt()
     terms = _np(env.reward.terms_torch) * w
@@ -143,7 +143,7 @@ def test_command_is_the_clipped_action_mapping(env):
     assert not done.any()
     raw, cmd = _expected_command(env, a.astype(np.float64))
     np.testing.assert_allclose(_np(env.command_raw_t), raw, atol=1e-5)
-    np.testing.assert_allclose(_np(env.inner.commands.command_torch), cmd, atol=1e-5)
+    np.testing.assert_allclose(_np(env.command_t), cmd, atol=1e-5)
     assert cmd[0, 7] < cmd[0, 4] - env.min_foot_sep
     # the controller saw it (last 9 entries of o_t^c, scale 1), and r_action_limits is the unclipped excess
     np.testing.assert_allclose(_np(obs["policy"][:, -9:]), cmd, atol=1e-5)
@@ -157,7 +157,7 @@ def test_command_is_the_clipped_action_mapping(env):
 
 
 def _object_params_from_env(env: PlannerEnv) -> ObjectParams:
-    m = env.inner.sim
+    m = env.core.sim
     gf = _np(m.model_view("geom_friction"))
     size = _np(env.object_size_t)
     typ = env.object_type_t.cpu().numpy().astype(np.int32)
@@ -182,8 +182,8 @@ def test_resets_place_object_target_and_robot_in_range(env):
     types = []
     for _ in range(3):
         env.reset()
-        qpos = _np(env.inner.sim.t.qpos)
-        oq, bq = env.object_qposadr, env.inner.base_qposadr
+        qpos = _np(env.core.sim.t.qpos)
+        oq, bq = env.object_qposadr, env.core.base_qposadr
         size, typ = _np(env.object_size_t), env.object_type_t.cpu().numpy()
         types.append(typ.copy())
         p = _object_params_from_env(env)
@@ -200,7 +200,7 @@ def test_resets_place_object_target_and_robot_in_range(env):
         ).all()
         # the per-world Model fields are exactly what helom.objects writes for these parameters
         ref = object_batch_arrays(
-            p, env.inner.sim.mjm, env.object_body, env.box_geom, env.cylinder_geom, env.ground_geom
+            p, env.core.sim.mjm, env.object_body, env.box_geom, env.cylinder_geom, env.ground_geom
         )
         og = [env.box_geom, env.cylinder_geom]
         for name, idx in (
@@ -211,7 +211,7 @@ def test_resets_place_object_target_and_robot_in_range(env):
             ("body_invweight0", [env.object_body]),
             ("dof_invweight0", list(range(env.object_dofadr, env.object_dofadr + 6))),
         ):
-            got = _np(env.inner.sim.model_view(name))[:, idx]
+            got = _np(env.core.sim.model_view(name))[:, idx]
             np.testing.assert_allclose(got, ref[name][:, idx], rtol=2e-5, atol=1e-6, err_msg=name)
         packed = pack_object_params(p.size, p.mass, p.com_offset, p.inertia, p.restitution, p.friction)
         np.testing.assert_allclose(_np(env.object_params_t), packed, rtol=1e-5, atol=1e-6)
@@ -248,11 +248,9 @@ def test_resets_place_object_target_and_robot_in_range(env):
         assert ((lat >= cfg.reach_lateral[0] - 1e-5) & (lat <= cfg.reach_lateral[1] + 1e-5)).all()
         assert 0.45 < env.front_reach < 0.65
         # robot and command start fresh
-        np.testing.assert_allclose(
-            _np(env.inner.commands.command_torch), np.tile(env.command_default, (N, 1)), atol=1e-6
-        )
-        assert (env.inner.episode_step.numpy() == 0).all() and (env.episode_step.numpy() == 0).all()
-        np.testing.assert_allclose(_np(env.inner.sim.t.qvel), 0.0)
+        np.testing.assert_allclose(_np(env.command_t), np.tile(env.command_default, (N, 1)), atol=1e-6)
+        assert (env.episode_step.numpy() == 0).all() and (env.core.last_action.numpy() == 0).all()
+        np.testing.assert_allclose(_np(env.core.sim.t.qvel), 0.0)
     # boxes and cylinders 1:1, alternating per world from one episode to the next
     types = np.array(types)
     assert (types.sum(1) == N // 2).all()
@@ -260,7 +258,7 @@ def test_resets_place_object_target_and_robot_in_range(env):
 
 
 def _teleport_object(env: PlannerEnv, w: int, xy: np.ndarray, yaw: float, tilt: float = 0.0) -> None:
-    qpos, qvel = env.inner.sim.t.qpos, env.inner.sim.t.qvel
+    qpos, qvel = env.core.sim.t.qpos, env.core.sim.t.qvel
     oq, od = env.object_qposadr, env.object_dofadr
     qz = np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
     qx = np.array([math.cos(tilt / 2), math.sin(tilt / 2), 0, 0])
@@ -279,8 +277,8 @@ def _teleport_object(env: PlannerEnv, w: int, xy: np.ndarray, yaw: float, tilt: 
 
 def test_success_path_and_terminal_reward(env):
     env.reset()
-    qpos = _np(env.inner.sim.t.qpos)
-    bq = env.inner.base_qposadr
+    qpos = _np(env.core.sim.t.qpos)
+    bq = env.core.base_qposadr
     ryaw = _yaw(qpos[0, bq + 3 : bq + 7])
     goal = qpos[0, bq : bq + 2] + 2.5 * np.array([math.cos(ryaw), math.sin(ryaw)])  # clear of the robot
     env.target_t[0] = torch.tensor([goal[0], goal[1], 0.3])
@@ -310,8 +308,8 @@ def test_success_path_and_terminal_reward(env):
 
 def test_tilt_and_fall_end_the_episode(env):
     env.reset()
-    qpos = env.inner.sim.t.qpos
-    oq, bq = env.object_qposadr, env.inner.base_qposadr
+    qpos = env.core.sim.t.qpos
+    oq, bq = env.object_qposadr, env.core.base_qposadr
     xy = _np(qpos[1, oq : oq + 2])
     _teleport_object(env, 1, xy, 0.0, tilt=math.radians(60.0))
     qpos[2, bq + 2] = 0.03  # base on the ground: fallen
@@ -331,11 +329,11 @@ def test_timeout_is_bootstrapped(env):
 def test_disturbance_shifts_and_turns_the_object(env):
     env.reset()
     env.step(torch.zeros(N, 9))
-    qpos0 = _np(env.inner.sim.t.qpos)
+    qpos0 = _np(env.core.sim.t.qpos)
     oq = env.object_qposadr
     env.disturbed.zero_()
     env.disturb_midway(seed=1, fraction=100.0)  # fires at once
-    qpos1 = _np(env.inner.sim.t.qpos)
+    qpos1 = _np(env.core.sim.t.qpos)
     assert (env.disturbed.numpy() == 1).all()
     shift = qpos1[:, oq : oq + 2] - qpos0[:, oq : oq + 2]
     mag = np.linalg.norm(shift, axis=1)
@@ -346,7 +344,7 @@ def test_disturbance_shifts_and_turns_the_object(env):
     turn = np.abs(_wrap(_yaw(qpos1[:, oq + 3 : oq + 7]) - _yaw(qpos0[:, oq + 3 : oq + 7])))
     assert ((turn >= math.radians(20) - 1e-4) & (turn <= math.radians(45) + 1e-4)).all()
     env.disturb_midway(seed=1, fraction=100.0)  # once per arming
-    np.testing.assert_allclose(_np(env.inner.sim.t.qpos), qpos1)
+    np.testing.assert_allclose(_np(env.core.sim.t.qpos), qpos1)
 
 
 def test_irregular_object_scene(controller_dir):
@@ -354,14 +352,14 @@ def test_irregular_object_scene(controller_dir):
     env = PlannerEnv(
         PlannerEnvConfig(num_envs=2, seed=1, irregular_object=str(folder)), load_frozen_policy(controller_dir)
     )
-    mjm = env.inner.sim.mjm
+    mjm = env.core.sim.mjm
     assert all(mjm.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH for g in env.object_geoms)
     obs = env.reset()
     obs, rew, _, _ = env.step(torch.zeros(2, 9))
     assert torch.isfinite(obs["critic"]).all() and torch.isfinite(rew).all()
     priv = _np(env.object_params_t)
     np.testing.assert_allclose(priv[:, :3], np.tile(env.irregular.size, (2, 1)), rtol=1e-6)
-    gf = _np(env.inner.sim.model_view("geom_friction"))
+    gf = _np(env.core.sim.model_view("geom_friction"))
     np.testing.assert_allclose(gf[:, env.object_geoms[0], 0], priv[:, -1], rtol=1e-6)
     r = env.cfg.objects
     assert ((priv[:, -1] >= r.friction[0]) & (priv[:, -1] <= r.friction[1])).all()
@@ -429,7 +427,7 @@ def test_build_planner_trains_and_exports(controller_dir, tmp_path):
 
 def test_build_planner_env_overrides(controller_dir, tmp_path):
     runner, env = build_planner("cpu", 2, _args(controller_dir, env=["friction_combine=average"]), None)
-    assert env.cfg.friction_combine == "average" and env._friction_average == 1
+    assert env.cfg.friction_combine == "average" and env.friction_average == 1
     runner.export(tmp_path / "export")
     planner = load_frozen_policy(tmp_path / "export" / "policy.pt")
     assert trained_friction_combine(planner) == "average"  # evaluations follow the training physics
@@ -456,16 +454,19 @@ def test_state_dict_roundtrip_is_exact(env):
     env.step(torch.zeros(N, 9))
     state = env.state_dict()
     a = torch.randn(N, 9, generator=torch.Generator().manual_seed(1))
-    first = [t.clone() for t in (env.step(a)[0]["critic"], env.rewards_t, env.inner.sim.t.qpos)]
+    first = [t.clone() for t in (env.step(a)[0]["critic"], env.rewards_t, env.core.sim.t.qpos)]
     env.step(torch.randn(N, 9))  # move on, then go back
     env.load_state_dict(state)
-    again = (env.step(a)[0]["critic"], env.rewards_t, env.inner.sim.t.qpos)
+    again = (env.step(a)[0]["critic"], env.rewards_t, env.core.sim.t.qpos)
     for x, y in zip(first, again, strict=True):
         torch.testing.assert_close(x, y, rtol=0, atol=0)
 
 
 class _FailingCapture:
     """Stands in for wp.ScopedCapture where a capture fails (e.g. a host sync inside the step)."""
+
+    def __init__(self, *args, **kwargs):
+        pass
 
     def __enter__(self):
         raise RuntimeError("capture invalidated")
@@ -474,30 +475,38 @@ class _FailingCapture:
         return False
 
 
-def test_failed_graph_capture_falls_back_to_eager_steps(controller_dir, monkeypatch):
-    """A capture failure (only possible on a GPU) costs a warning, not the run: the step's work is done once,
-    as without graphs."""
+@pytest.mark.parametrize("fail", [False, True], ids=["captured", "capture_fails"])
+def test_graph_steps_match_eager_steps(controller_dir, monkeypatch, fail):
+    """The step run from graphs (Warp's CPU graphs here: the "segments" mode, the network eager between
+    the captured Warp parts) gives bit-identical states; a failed capture costs a warning, not the run,
+    and the step's work is still done once per call."""
     policy = load_frozen_policy(controller_dir)
-    a = torch.randn(N, 9, generator=torch.Generator().manual_seed(2))
+    cfg = PlannerEnvConfig(num_envs=N, seed=5, termination=PlannerTerminationConfig(episode_length_s=0.06))
+    a = torch.randn(5, N, 9, generator=torch.Generator().manual_seed(2))
     runs = []
     for graph in (False, True):
-        e = PlannerEnv(PlannerEnvConfig(num_envs=N, seed=5), policy)
+        monkeypatch.setenv("HELOM_CUDA_GRAPH", "cpu" if graph else "1")
+        e = PlannerEnv(cfg, policy)
+        assert e.graph_mode == ("segments" if graph else "eager")
         e.reset()
-        if graph:
-            e._use_graph = True  # as on a GPU
-            monkeypatch.setattr(wp, "ScopedCapture", _FailingCapture)
-            with pytest.warns(RuntimeWarning, match="capture of the 'pre' step failed"):
-                e.step(a)
-            assert not e._use_graph and not e._graphs
-        else:
-            e.step(a)
-        e.step(a)
-        runs.append((e.inner.sim.t.qpos.clone(), e.rewards_t.clone(), e._steps))
-    for x, y in zip(*runs, strict=True):
-        if isinstance(x, torch.Tensor):
+        states = []
+        for k in range(5):  # 3-step episodes: every world resets at the third step
+            if graph and fail and k == 0:
+                monkeypatch.setattr(wp, "ScopedCapture", _FailingCapture)
+                with pytest.warns(RuntimeWarning, match="'segments' capture failed"):
+                    e.step(a[k])
+                assert e.graph_mode == "eager" and not e.uses_cuda_graphs
+                monkeypatch.undo()
+                continue
+            obs, rew, done, _ = e.step(a[k])
+            states.append([x.clone() for x in (obs["critic"], rew, done, e.core.sim.t.qpos)])
+        if graph and not fail:
+            assert e.graph_mode == "segments"
+        runs.append(states[-4:])
+    assert any(bool(s[2].all()) for s in runs[0])  # the compared window holds a reset
+    for xs, ys in zip(*runs, strict=True):
+        for x, y in zip(xs, ys, strict=True):
             torch.testing.assert_close(x, y, rtol=0, atol=0)
-        else:
-            assert x == y == 2
 
 
 def test_average_friction_combine_sets_the_object_ground_contact(controller_dir):
@@ -509,7 +518,7 @@ def test_average_friction_combine_sets_the_object_ground_contact(controller_dir)
         e.reset()
         for _ in range(15):  # the object is dropped from a few cm at reset: let it land
             e.step(torch.zeros(N, 9))
-        sim = e.inner.sim
+        sim = e.core.sim
         gf = _np(sim.model_view("geom_friction"))[:, :, 0]
         mu_obj = _np(e.object_params_t)[:, -1]
         mu_ground = gf[:, e.ground_geom]
@@ -524,3 +533,44 @@ def test_average_friction_combine_sets_the_object_ground_contact(controller_dir)
         assert ((mu_obj >= 0.3) & (mu_obj <= 0.8)).all()  # the paper's object table, both ways
     with pytest.raises(ValueError, match="friction_combine: 'mean'"):
         PlannerEnv(PlannerEnvConfig(num_envs=1, friction_combine="mean"), policy)
+
+
+def test_nonfinite_world_ends_as_a_fall_and_is_reset(env):
+    """A world whose physics blows up ends as a failed episode (a fall, no bootstrap), pays no reward,
+    is counted in extras["nonfinite"] and starts over inside the same step; the others are untouched."""
+    env.reset()
+    env.step(torch.zeros(N, 9))
+    env.core.sim.t.qvel[1, :] = float("nan")
+    obs, rew, done, extras = env.step(torch.zeros(N, 9))
+    assert extras["nonfinite"].tolist() == [0, 1, 0, 0]
+    assert bool(done[1]) and not bool(extras["time_outs"][1]) and not done[[0, 2, 3]].any()
+    assert float(rew[1].abs().sum()) == 0.0 and torch.isfinite(rew).all()
+    assert int(env.last_outcome_t[1]) == OUTCOME_FALL and float(env.last_sum_t[1].abs().sum()) == 0.0
+    assert torch.isfinite(obs["critic"]).all() and torch.isfinite(env.core.sim.t.qpos).all()
+    assert int(env.episode_step_t[1]) == 0 and bool(env.fresh_t[1])
+    assert all(torch.isfinite(v).all() for v in extras["episode"].values())
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_cuda_whole_planner_step_is_one_graph(controller_dir, monkeypatch):
+    """On a GPU the whole step (planner kernels, frozen network, physics) is one torch CUDA graph and
+    steps as the eager launches do."""
+    policy = load_frozen_policy(controller_dir, "cuda")
+    cfg = PlannerEnvConfig(
+        num_envs=N, seed=5, device="cuda", termination=PlannerTerminationConfig(episode_length_s=0.06)
+    )
+    a = torch.randn(5, N, 9, generator=torch.Generator().manual_seed(2)).cuda()
+    runs = []
+    for graph in (False, True):
+        monkeypatch.setenv("HELOM_CUDA_GRAPH", "1" if graph else "0")
+        e = PlannerEnv(cfg, policy)
+        e.reset()
+        out = []
+        for k in range(5):
+            obs, rew, done, _ = e.step(a[k])
+            out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, done, e.core.sim.t.qpos)])
+        assert e.graph_mode == ("graph" if graph else "eager") and e.uses_cuda_graphs == graph
+        runs.append(out)
+    for xs, ys in zip(*runs, strict=True):
+        for x, y in zip(xs, ys, strict=True):
+            torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-4)

@@ -87,7 +87,7 @@ def test_cuda_export_matches_live():
 
 def test_cuda_nan_guard():
     cfg = shrink(controller_config(seed=0))
-    r = OnPolicyRunner(PointMassEnv(32, device=DEV, nan_at_step=2), cfg)
+    r = OnPolicyRunner(PointMassEnv(32, device=DEV, nan_at_step=2, nan_worlds=slice(None)), cfg)
     try:
         r.learn(1)
     except FloatingPointError as e:

@@ -57,10 +57,24 @@ def test_resume_is_bit_identical(tmp_path, make):
     assert torch.equal(straight.env.p, resumed.env.p)
 
 
-def test_nan_guard_names_the_tensor():
-    runner = _controller(nan_at_step=3)
+def test_a_few_nonfinite_worlds_are_counted_not_fatal():
+    """One world of 64 returns a NaN observation: it is zeroed, its episode ends, the iteration logs it
+    and training goes on with finite parameters."""
+    runner = _controller(num_envs=64, nan_at_step=3)  # the env's third step: rollout step 2
+    rec = runner.learn(1)[-1]
+    assert rec["Train/nonfinite_worlds"] == 1
+    storage = runner.alg.storage
+    assert torch.isfinite(storage.obs["policy"]).all()
+    # the bad step ended world 1's episode in the stored rollout (no bootstrap through the NaN)
+    assert bool(storage.dones[2, 1])
+    assert runner.learn(1)[-1]["Train/nonfinite_worlds"] == 0
+    assert all(torch.isfinite(p).all() for p in runner.alg.actor_critic.parameters())
+
+
+def test_widespread_nonfinite_values_stop_the_run_naming_the_tensor():
+    runner = _controller(num_envs=16, nan_at_step=3, nan_worlds=slice(None))
     with pytest.raises(
-        FloatingPointError, match=r"obs\['policy'\].*rollout step 2.*env ids of obs\['policy'\]: \[1\]"
+        FloatingPointError, match=r"obs\['policy'\] in 16 of 16 worlds at iteration 0.*env ids: \[0, 1, 2"
     ):
         runner.learn(1)
 

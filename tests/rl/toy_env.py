@@ -24,6 +24,7 @@ class PointMassEnv:
         reward_groups: int = 1,
         nan_at_step: int | None = None,
         dt: float = 0.05,
+        nan_worlds: tuple[int, ...] | slice = (1,),
     ) -> None:
         self.num_envs = num_envs
         self.num_actions = 2
@@ -33,6 +34,7 @@ class PointMassEnv:
         self.observe_velocity = observe_velocity
         self.reward_groups = reward_groups
         self.nan_at_step = nan_at_step
+        self.nan_worlds = nan_worlds if isinstance(nan_worlds, slice) else list(nan_worlds)
         self.accel_scale = 4.0
         n_policy = 8 if observe_velocity else 6
         self.obs_dims = {"policy": n_policy, "critic": n_policy + 3, "estimator_target": 3}
@@ -115,7 +117,7 @@ class PointMassEnv:
         self._write_obs()
         self.global_step += 1
         if self.nan_at_step is not None and self.global_step == self.nan_at_step:
-            self._obs["policy"][1, 0] = float("nan")
+            self._obs["policy"][self.nan_worlds, 0] = float("nan")
         return self._obs, self._rew, self._done, extras
 
     def state_dict(self) -> dict:

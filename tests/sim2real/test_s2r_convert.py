@@ -11,7 +11,7 @@ from helom.sim2real.benches import SERVOS
 from helom.sim2real.convert import convert_bam, convert_hebi
 from helom.sim2real.recording import load_recording
 
-REAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "real"  # the project's shared/ data
+REAL = Path(__file__).resolve().parents[2] / "data" / "real"  # the copy in the repository (data/README.md)
 
 
 def _digest(p: Path) -> str:

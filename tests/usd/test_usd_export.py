@@ -128,6 +128,8 @@ def test_single_world_from_qpos_and_bad_input(tmp_path):
         export_rollout_usd(tmp_path / "bad.usda", m, xpos, np.zeros_like(xquat), 0.02)
     with pytest.raises(UsdExportError, match="xpos"):
         export_rollout_usd(tmp_path / "bad.usda", m, xpos[:, :2], xquat, 0.02)
+    with pytest.raises(UsdExportError, match="sample_precision"):
+        export_rollout_usd(tmp_path / "bad.usda", m, xpos, xquat, 0.02, sample_precision="half")
     assert not (tmp_path / "bad.usda").exists()
 
 

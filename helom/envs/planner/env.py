@@ -1,0 +1,504 @@
+"""`PlannerEnv`: the locomotion core driven by the Planner's commands and the frozen Controller.
+
+One step (package doc for the task) is three segments, captured on a GPU as one CUDA graph
+(`helom.sim.graph.CapturedStep`; torch's capture holds the Warp launches of both Warp segments):
+
+    pre     a_p -> u_cmd (kernels.planner_command), o_t^c of the core, the controller's history
+    policy  the frozen Controller network -> the core's joint actions (torch, static tensors)
+    post    action mapping and physics (core), Planner terms, outcome, curriculum, masked resets,
+            o_{t+1}^p and x_{t+1}^p
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import torch
+import warp as wp
+
+from helom.envs import kernels as K
+from helom.envs.locomotion import FRONT_FEET, LocomotionCore
+from helom.envs.planner.config import REWARD_GROUPS, PlannerEnvConfig, friction_average, planner_scene
+from helom.envs.planner.disturb import disturb_object_midway, object_yaw_kernel
+from helom.envs.planner.frozen_policy import (
+    FrozenController,
+    FrozenPolicy,
+    check_controller,
+    config_from_sidecar,
+)
+from helom.envs.planner.placement import front_reach, place_episode
+from helom.envs.planner.stats import episode_stats, planner_export_info, planner_state_arrays
+from helom.objects.sampling import ObjectSampler
+from helom.sim.graph import CapturedStep, Segment
+from kernels.commands import COMMAND_LAYOUT, P_LF_Y, P_RF_Y
+from kernels.curriculum import PLANNER_TARGET_HI, PLANNER_TARGET_LO, Curriculum
+from kernels.planner_command import planner_command
+from kernels.planner_obs import PlannerObs, PlannerPrivilegedObs, planner_privileged_obs
+from kernels.planner_outcome import finish_planner_episodes, planner_outcome
+from kernels.planner_rewards import PLANNER_REWARD_TERMS, PlannerReward, PlannerTermination
+from kernels.rewards import Termination
+
+
+class PlannerEnv:
+    """Batched Planner task implementing helom.rl.env.VecEnv (package doc)."""
+
+    def __init__(self, cfg: PlannerEnvConfig, controller: FrozenPolicy):
+        self.cfg = cfg
+        self.controller = controller
+        n = int(cfg.num_envs)
+        seed = int(cfg.seed)
+        if abs(cfg.rewards.dt - cfg.termination.dt) > 1e-12:
+            raise ValueError(
+                f"PlannerEnvConfig: rewards.dt {cfg.rewards.dt} != termination.dt {cfg.termination.dt}"
+            )
+        self.primitive = cfg.irregular_object is None
+        ccfg = replace(
+            cfg.controller,
+            num_envs=n,
+            device=cfg.device,
+            seed=seed,
+            nconmax=cfg.nconmax,
+            njmax=cfg.njmax,
+            overflow_check_every=cfg.overflow_check_every,
+        )
+        ccfg = config_from_sidecar(ccfg, controller)
+        with tempfile.TemporaryDirectory(prefix="helom_scene_") as tmp:
+            scene, self.irregular = planner_scene(cfg.irregular_object, Path(tmp))
+            # Table IV randomizes the robot only: the object and the ground get their parameters from
+            # the object table.
+            self.core = LocomotionCore(ccfg, scene, randomize_ground=False)
+        core, sim = self.core, self.core.sim
+        check_controller(controller, core)
+        mjm, dev = sim.mjm, sim.device
+        self.num_envs = n
+        self.num_actions = len(COMMAND_LAYOUT)
+        self.device = core.device
+        self.dt = core.dt
+        if abs(self.dt - cfg.termination.dt) > 1e-9:
+            raise ValueError(
+                f"PlannerEnvConfig.termination.dt {cfg.termination.dt} differs from the control period "
+                f"{self.dt} of the simulator"
+            )
+        self.max_episode_length = cfg.termination.max_episode_steps
+
+        obj = mujoco.mjtObj
+        self.object_body = sim.name2id(obj.mjOBJ_BODY, "object")
+        jnt = int(mjm.body_jntadr[self.object_body])
+        if mjm.body_jntnum[self.object_body] != 1 or mjm.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError("PlannerEnv: the scene's body 'object' needs exactly one free joint")
+        self.object_qposadr, self.object_dofadr = int(mjm.jnt_qposadr[jnt]), int(mjm.jnt_dofadr[jnt])
+        self.object_geoms = np.nonzero(mjm.geom_bodyid == self.object_body)[0].astype(np.int32)
+        self.ground_geom = sim.name2id(obj.mjOBJ_GEOM, "ground")
+        self.friction_average = friction_average(cfg.friction_combine)
+        """1 when the object geoms carry the averaged object-ground friction (and priority 1), else 0."""
+        if self.friction_average:  # the object's friction (the combined value) wins in its contacts
+            priority = sim.m.geom_priority.numpy()
+            priority[self.object_geoms] = 1
+            sim.m.geom_priority.assign(priority)
+        foot_sites = [sim.name2id(obj.mjOBJ_SITE, f) for f in FRONT_FEET]
+        foot_geoms = [sim.name2id(obj.mjOBJ_GEOM, f) for f in FRONT_FEET]
+        self.front_reach = front_reach(mjm, sim.home_key, core.joint_qposadr, core.actuator_id)
+        self.objects = ObjectSampler(
+            sim.m,
+            mjm,
+            n,
+            cfg.objects,
+            init_seed=seed,
+            seed=seed * 7919 + 12,
+            object_body=self.object_body,
+            object_geoms=self.object_geoms,
+            ground_geom=self.ground_geom,
+            friction_average=bool(self.friction_average),
+            irregular=self.irregular,
+            device=dev,
+        )
+        if self.primitive:
+            self.box_geom, self.cylinder_geom = self.objects.box_geom, self.objects.cylinder_geom
+        self.object_type = self.objects.object_type
+        self.object_size = self.objects.object_size
+        self.object_params = self.objects.object_params
+
+        low, high = ccfg.commands.low_high()
+        default = core.default_command.astype(np.float32)
+        self.command_default = default
+        self.command_low = (default + low).astype(np.float32)
+        self.command_high = (default + high).astype(np.float32)
+        self.command_offset = (default + 0.5 * (low + high)).astype(np.float32)
+        self.command_scale = (0.5 * (high - low)).astype(np.float32)
+        self.min_foot_sep = float(ccfg.commands.min_foot_sep_y)
+
+        with wp.ScopedDevice(dev):
+            self.action_in = wp.zeros((n, self.num_actions), dtype=float)
+            self.command = wp.zeros((n, self.num_actions), dtype=float)
+            self.command_raw = wp.zeros((n, self.num_actions), dtype=float)
+            self.last_command_raw = wp.zeros((n, self.num_actions), dtype=float)
+            self.cmd_default_wp = wp.array(self.command_default, dtype=float)
+            self.cmd_offset_wp = wp.array(self.command_offset, dtype=float)
+            self.cmd_scale_wp = wp.array(self.command_scale, dtype=float)
+            self.cmd_low_wp = wp.array(self.command_low, dtype=float)
+            self.cmd_high_wp = wp.array(self.command_high, dtype=float)
+            self.target = wp.zeros((n, 3), dtype=float)
+            self.episode_step = wp.zeros(n, dtype=int)
+            self.reached = wp.zeros(n, dtype=int)
+            self.success_time = wp.full(n, -1.0, dtype=float)
+            self.step_success = wp.zeros(n, dtype=int)
+            self.done = wp.zeros(n, dtype=int)
+            self.time_out = wp.zeros(n, dtype=int)
+            self.success2d = wp.zeros((n, 2), dtype=float)
+            self.end_on_success_flag = wp.array([int(cfg.end_on_success)], dtype=int)
+            self.place_rng = wp.zeros(n, dtype=int)
+            self.last_valid = wp.zeros(n, dtype=float)
+            self.last_outcome = wp.zeros(n, dtype=int)
+            self.last_time = wp.full(n, -1.0, dtype=float)
+            self.last_length = wp.zeros(n, dtype=int)
+            self.last_sum = wp.zeros((n, len(PLANNER_REWARD_TERMS)), dtype=float)
+            self.disturbed = wp.zeros(n, dtype=int)
+            self._object_yaw = wp.zeros(n, dtype=float)
+
+        self.robot_fall = Termination(n, cfg.robot_fall, base_qposadr=core.base_qposadr, device=dev)
+        self.termination = PlannerTermination(
+            n, cfg.termination, object_qposadr=self.object_qposadr, device=dev
+        )
+        self.reward = PlannerReward(
+            n,
+            cfg.rewards,
+            object_qposadr=self.object_qposadr,
+            object_dofadr=self.object_dofadr,
+            foot_siteid=foot_sites,
+            object_geomid=self.object_geoms,
+            action_low=self.command_low,
+            action_high=self.command_high,
+            term_group=_term_groups(),
+            device=dev,
+        )
+        self.rewards = self.reward.group_reward
+        """(N, 3) reward columns, one per REWARD_GROUPS entry (one critic each)."""
+        self.obs = PlannerObs(
+            n,
+            base_qposadr=core.base_qposadr,
+            object_qposadr=self.object_qposadr,
+            ncontroller_obs=core.obs.nobs,
+            device=dev,
+        )
+        self.priv = PlannerPrivilegedObs(
+            n, ngeom=mjm.ngeom, foot_geomid=foot_geoms, object_geomid=self.object_geoms, device=dev
+        )
+        ccur = replace(cfg.curriculum, seed=seed * 7919 + 11)
+        self.curriculum = Curriculum(
+            n, ccur, range_lo=np.array(PLANNER_TARGET_LO), range_hi=np.array(PLANNER_TARGET_HI), device=dev
+        )
+        if not cfg.use_curriculum:
+            self.curriculum.level.fill_(ccur.nlevel - 1)
+        self._seed_place = seed * 7919 + 13
+        with wp.ScopedDevice(dev):
+            self.critic = wp.zeros((n, self.obs.nobs + self.priv.npriv), dtype=float)
+        self.frozen = FrozenController(controller, core)
+        self.fresh = self.frozen.fresh
+
+        t = wp.to_torch
+        self.action_in_t = t(self.action_in)
+        self.rewards_t = t(self.rewards)
+        self.done_t = t(self.done)
+        self.time_out_t = t(self.time_out)
+        self.fresh_t = self.frozen.fresh_t
+        self.target_t = t(self.target)
+        self.command_t = t(self.command)
+        self.command_raw_t = t(self.command_raw)
+        self.reached_t = t(self.reached)
+        self.success_time_t = t(self.success_time)
+        self.episode_step_t = t(self.episode_step)
+        self.object_type_t = t(self.object_type)
+        self.object_size_t = t(self.object_size)
+        self.object_params_t = t(self.object_params)
+        self.last_valid_t = t(self.last_valid)
+        self.last_outcome_t = t(self.last_outcome)
+        self.last_time_t = t(self.last_time)
+        self.last_length_t = t(self.last_length)
+        self.last_sum_t = t(self.last_sum)
+        self.critic_t = t(self.critic)
+        self.obs_dims = {"policy": self.obs.nobs, "critic": self.obs.nobs + self.priv.npriv}
+        self.reward_names = [name for name, _ in REWARD_GROUPS]
+        self._step_graph = CapturedStep(
+            "PlannerEnv.step",
+            dev,
+            [self._pre, Segment(self.frozen.act, uses_torch=True, warmup=self.frozen.warmup), self._post],
+            version=lambda: sim.graph_version,
+        )
+
+    @property
+    def inner(self) -> LocomotionCore:
+        """The locomotion core (its name before the core existed; figure code still reads it)."""
+        return self.core
+
+    @property
+    def uses_cuda_graphs(self) -> bool:
+        """Whether the step runs as CUDA graph(s) (False on the CPU, or after failed captures)."""
+        return self._step_graph.uses_graphs and self.core.sim.device != "cpu"
+
+    @property
+    def graph_mode(self) -> str:
+        """One graph per step ("graph"), Warp graphs around an eager network ("segments") or "eager"."""
+        return self._step_graph.mode
+
+    # ---- VecEnv ------------------------------------------------------------------------------------
+    def reset(self) -> dict[str, torch.Tensor]:
+        """New episodes in every world."""
+        with wp.ScopedDevice(self.core.sim.device):
+            self.done.fill_(1)
+            self._reset_masked(self.done)
+            self._observe()
+            self.done.zero_()
+        return self._obs_dict()
+
+    def step(self, actions: torch.Tensor):
+        self.action_in_t.copy_(actions)
+        self._step_graph()
+        self.core.count_step()
+        extras: dict[str, Any] = {"time_outs": self.time_out_t.bool(), "nonfinite": self.core.nonfinite_t}
+        if self.cfg.log_stats:
+            extras["episode"], extras["log"] = episode_stats(self)
+        return self._obs_dict(), self.rewards_t, self.done_t.bool(), extras
+
+    # ---- the step, as Warp launches and one network call (captured on the GPU) -----------------------
+    def _pre(self) -> None:
+        wp.launch(
+            planner_command,
+            dim=self.num_envs,
+            inputs=[
+                self.cmd_offset_wp,
+                self.cmd_scale_wp,
+                self.cmd_low_wp,
+                self.cmd_high_wp,
+                P_LF_Y,
+                P_RF_Y,
+                self.min_foot_sep,
+                self.action_in,
+            ],
+            outputs=[self.command_raw, self.command],
+        )
+        self.core.observe(self.command)
+        self.frozen.push_history()
+
+    def _post(self) -> None:
+        core, n = self.core, self.num_envs
+        d, m = core.sim.d, core.sim.m
+        core.apply_action()
+        core.simulate()
+        core.end_step()
+        wp.launch(K.episode_step_count, dim=n, outputs=[self.episode_step])
+        core.find_nonfinite()
+        self.robot_fall.compute(d.qpos, self.episode_step)
+        # A world whose physics blew up ends as a fall (a failure); its rewards are zeroed below.
+        wp.launch(K.or_flags, dim=n, inputs=[core.nonfinite], outputs=[self.robot_fall.done])
+        self.termination.compute(d.qpos, self.target, self.episode_step)
+        wp.launch(
+            planner_outcome,
+            dim=n,
+            inputs=[
+                self.cfg.termination.max_episode_steps,
+                self.dt,
+                self.end_on_success_flag,
+                self.episode_step,
+                self.robot_fall.done,
+                self.termination.success,
+                self.termination.tilt,
+            ],
+            outputs=[
+                self.step_success,
+                self.reached,
+                self.success_time,
+                self.done,
+                self.time_out,
+                self.success2d,
+            ],
+        )
+        self.priv.compute_contact(d)
+        self.reward.compute(m, d, self.target, self.command_raw, self.last_command_raw, self.step_success)
+        wp.launch(
+            K.end_nonfinite,
+            dim=n,
+            inputs=[core.nonfinite],
+            outputs=[self.done, self.time_out, self.rewards, self.reward.episode_sum],
+        )
+        wp.launch(
+            K.copy_rows, dim=(n, self.num_actions), inputs=[self.command_raw], outputs=[self.last_command_raw]
+        )
+        wp.launch(
+            finish_planner_episodes,
+            dim=n,
+            inputs=[
+                self.done,
+                self.reached,
+                self.success_time,
+                self.robot_fall.done,
+                self.termination.tilt,
+                self.episode_step,
+                self.reward.episode_sum,
+            ],
+            outputs=[self.last_valid, self.last_outcome, self.last_time, self.last_length, self.last_sum],
+        )
+        if self.cfg.use_curriculum:
+            self.curriculum.update(self.done, self.success2d)
+        self._reset_masked(self.done)
+        self._observe()
+
+    def _reset_masked(self, mask: wp.array) -> None:
+        n, cfg, d = self.num_envs, self.cfg, self.core.sim.d
+        self.core.reset_worlds(mask)
+        self.objects.sample(mask)
+        self.curriculum.sample(mask)
+        half = 0.5 * cfg.workspace_size - cfg.workspace_margin
+        wp.launch(
+            place_episode,
+            dim=n,
+            inputs=[
+                self._seed_place,
+                self.core.base_qposadr,
+                self.object_qposadr,
+                int(self.curriculum.cfg.nlevel),
+                half,
+                cfg.target_x_max,
+                self.front_reach,
+                wp.vec2(*cfg.reach_gap),
+                wp.vec2(*cfg.reach_lateral),
+                cfg.drop_height,
+                self.cmd_default_wp,
+                mask,
+                self.curriculum.target,
+                self.curriculum.target_level,
+                self.object_type,
+                self.object_size,
+            ],
+            outputs=[
+                self.place_rng,
+                d.qpos,
+                self.target,
+                self.command,
+                self.command_raw,
+                self.last_command_raw,
+                self.episode_step,
+                self.reached,
+                self.success_time,
+                self.fresh,
+            ],
+        )
+        self.reward.reset(mask, d.qpos, self.target)
+        wp.launch(K.zero_masked_rows, dim=(n, self.priv.nfoot), inputs=[mask], outputs=[self.priv.contact])
+
+    def observe(self) -> None:
+        """Recompute o_t^p and the critic's x_t^p from the current state (after a scripted state change)."""
+        with wp.ScopedDevice(self.core.sim.device):
+            self._observe()
+
+    def _observe(self) -> None:
+        self.core.observe(self.command)
+        wp.launch(
+            planner_privileged_obs,
+            dim=(self.num_envs, self.priv.npriv),
+            inputs=[self.object_params, self.priv.contact],
+            outputs=[self.priv.priv],
+        )
+        self.obs.compute(self.core.sim.d.qpos, self.target, self.core.obs.obs)
+        wp.launch(
+            K.concat_rows,
+            dim=(self.num_envs, self.critic.shape[1]),
+            inputs=[self.obs.obs, self.priv.priv],
+            outputs=[self.critic],
+        )
+
+    def _obs_dict(self) -> dict[str, torch.Tensor]:
+        return {"policy": self.obs.obs_torch, "critic": self.critic_t}
+
+    # ---- evaluation helpers -------------------------------------------------------------------------
+    def set_end_on_success(self, value: bool) -> None:
+        """End episodes at the first success (evaluation) or hold (training); graph-safe."""
+        self.end_on_success_flag.fill_(int(bool(value)))
+
+    def disturb_midway(
+        self,
+        seed: int = 0,
+        fraction: float = 0.6,
+        latest_step: int = 400,
+        shift: tuple[float, float] = (0.2, 0.4),
+        turn: tuple[float, float] = (math.radians(20.0), math.radians(45.0)),
+    ) -> None:
+        """Apply the Fig. 5 disturbance (kernel `disturb_object_midway`) where not yet applied.
+
+        Call after `step()`; clear `disturbed` (e.g. `env.disturbed.zero_()`) to arm it again.
+        """
+        d = self.core.sim.d
+        wp.launch(
+            disturb_object_midway,
+            dim=self.num_envs,
+            inputs=[
+                int(seed),
+                self.object_qposadr,
+                self.object_dofadr,
+                float(fraction),
+                int(latest_step),
+                wp.vec2(*shift),
+                wp.vec2(*turn),
+                self.target,
+                self.reward.d_task,
+                self.episode_step,
+            ],
+            outputs=[self.disturbed, d.qpos, d.qvel],
+            device=self.core.sim.device,
+        )
+
+    def object_yaw(self) -> torch.Tensor:
+        """(N,) world yaw of the objects (a fresh tensor)."""
+        wp.launch(
+            object_yaw_kernel,
+            dim=self.num_envs,
+            inputs=[self.object_qposadr, self.core.sim.d.qpos],
+            outputs=[self._object_yaw],
+            device=self.core.sim.device,
+        )
+        return wp.to_torch(self._object_yaw).clone()
+
+    # ---- checkpoints, export --------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        state = {"core." + k: wp.to_torch(a).clone().cpu() for k, a in self.core.state_arrays().items()}
+        state.update({k: wp.to_torch(a).clone().cpu() for k, a in planner_state_arrays(self).items()})
+        state["history"] = self.frozen.history_t.clone().cpu()
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        """Also reads checkpoints of the code before the core ("inner." keys, the command there)."""
+        prefix = "core." if any(k.startswith("core.") for k in state) else "inner."
+        for k, a in self.core.state_arrays().items():
+            wp.to_torch(a).copy_(state[prefix + k])
+        for k, a in planner_state_arrays(self).items():
+            if k == "command" and k not in state:  # the old code kept it in the inner Controller's buffer
+                k = "inner.command"
+            wp.to_torch(a).copy_(state[k])
+        self.frozen.history_t.copy_(state["history"])
+
+    def config_dict(self) -> dict:
+        out = asdict(self.cfg)
+        out["controller_policy"] = self.controller.source
+        out["reward_groups"] = {name: list(terms) for name, terms in REWARD_GROUPS}
+        return out
+
+    def export_info(self) -> dict:
+        """Deployment facts of the Planner policy for its JSON sidecar."""
+        return planner_export_info(self)
+
+
+def _term_groups() -> np.ndarray:
+    """Column of each PLANNER_REWARD_TERMS entry in the env's reward (its REWARD_GROUPS index)."""
+    group = np.full(len(PLANNER_REWARD_TERMS), -1, np.int32)
+    for g, (_, names) in enumerate(REWARD_GROUPS):
+        for name in names:
+            group[PLANNER_REWARD_TERMS.index(name)] = g
+    if (group < 0).any():
+        missing = [PLANNER_REWARD_TERMS[k] for k in np.nonzero(group < 0)[0]]
+        raise ValueError(f"helom/envs/planner/config.py REWARD_GROUPS: terms {missing} belong to no group")
+    return group

@@ -1,0 +1,113 @@
+"""What a PlannerEnv reports and saves: device-side episode statistics for the logs, the arrays of
+its checkpoint state, and the deployment facts of its policy's sidecar."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+import warp as wp
+
+from helom.envs.planner.config import PLANNER_OBS_LAYOUT, REWARD_GROUPS
+from kernels.commands import COMMAND_LAYOUT
+from kernels.planner_outcome import OUTCOME_NAMES, OUTCOME_SUCCESS
+from kernels.planner_rewards import PLANNER_REWARD_TERMS
+
+if TYPE_CHECKING:
+    from helom.envs.planner.env import PlannerEnv
+
+
+def episode_stats(env: PlannerEnv) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+    """Statistics of each world's last finished episode, as device scalars (no host sync):
+    per-second reward terms ("episode") and outcome rates, success time and curriculum levels ("log")."""
+    valid = env.last_valid_t
+    count = valid.sum().clamp(min=1.0)
+    outcome = env.last_outcome_t
+    log: dict[str, torch.Tensor] = {}
+    for code, name in enumerate(OUTCOME_NAMES):
+        log[f"{name}_rate"] = ((outcome == code).float() * valid).sum() / count
+    ok = (outcome == OUTCOME_SUCCESS).float() * valid
+    log["success_time_s"] = (env.last_time_t * ok).sum() / ok.sum().clamp(min=1.0)
+    levels = env.curriculum.level_torch.float()
+    log["curriculum_level_y"] = levels[:, 0].mean()
+    log["curriculum_level_yaw"] = levels[:, 1].mean()
+    seconds = (env.last_length_t.float() * env.dt).clamp(min=env.dt)[:, None]
+    per_second = ((env.last_sum_t / seconds) * valid[:, None]).sum(0) / count
+    episode = {name: per_second[k] for k, name in enumerate(PLANNER_REWARD_TERMS)}
+    return episode, log
+
+
+def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
+    """The Planner task's checkpoint state (the core's and the controller history are saved beside)."""
+    c = env.curriculum
+    out = {
+        "target": env.target,
+        "episode_step": env.episode_step,
+        "reached": env.reached,
+        "success_time": env.success_time,
+        "fresh": env.fresh,
+        "command": env.command,
+        "command_raw": env.command_raw,
+        "last_command_raw": env.last_command_raw,
+        "place_rng": env.place_rng,
+        **env.objects.state_arrays(),
+        "reward_episode_sum": env.reward.episode_sum,
+        "reward_d_task": env.reward.d_task,
+        "contact": env.priv.contact,
+        "curriculum_level": c.level,
+        "curriculum_ema": c.ema,
+        "curriculum_count": c.count,
+        "curriculum_success_sum": c.success_sum,
+        "curriculum_target": c.target,
+        "curriculum_target_level": c.target_level,
+        "curriculum_rng": c.rng_counter,
+        "last_valid": env.last_valid,
+        "last_outcome": env.last_outcome,
+        "last_time": env.last_time,
+        "last_length": env.last_length,
+        "last_sum": env.last_sum,
+        "end_on_success": env.end_on_success_flag,
+    }
+    if env.primitive:
+        m = env.core.sim.m
+        for name in (
+            "geom_size",
+            "geom_rbound",
+            "geom_aabb",
+            "body_subtreemass",
+            "body_invweight0",
+            "dof_invweight0",
+            "body_iquat",
+        ):
+            out["model." + name] = getattr(m, name)
+    return out
+
+
+def planner_export_info(env: PlannerEnv) -> dict:
+    """Deployment facts of the Planner policy for its JSON sidecar."""
+    tc = env.cfg.termination
+    return {
+        "obs_layout": [[name, size] for name, size in PLANNER_OBS_LAYOUT],
+        "critic_obs": "[o_t^p (81), x_t^p (20)] (training only)",
+        "action_layout": list(COMMAND_LAYOUT),
+        "action_to_command": "u = clip(command_offset + command_scale * a, command_low, command_high); "
+        "then if p_rf_y >= p_lf_y - min_foot_sep_y both move symmetrically about their "
+        "midpoint to a separation of min_foot_sep_y + 2 mm",
+        "command_offset": env.command_offset.tolist(),
+        "command_scale": env.command_scale.tolist(),
+        "command_low": env.command_low.tolist(),
+        "command_high": env.command_high.tolist(),
+        "min_foot_sep_y": env.min_foot_sep,
+        "control_dt": env.dt,
+        "target": "world (x*, y*, yaw*); o_t^p takes its pose in the base frame (kernels/planner_obs.py)",
+        "success_dist": tc.success_dist,
+        "success_yaw": tc.success_yaw,
+        "episode_length_s": tc.episode_length_s,
+        "friction_combine": env.cfg.friction_combine,
+        "controller": {
+            "source": env.controller.source,
+            "history_length": env.controller.history_length,
+            "env": env.controller.info.get("env", {}),
+        },
+        "reward_groups": [[name, list(terms)] for name, terms in REWARD_GROUPS],
+    }

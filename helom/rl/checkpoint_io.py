@@ -1,0 +1,121 @@
+"""Reading checkpoints without running code: `torch.load(..., weights_only=True)` and clear errors.
+
+A training checkpoint (helom.rl.runner, format helom.rl.checkpoint/1) holds only tensors, numbers,
+strings, None and dicts / lists / tuples of them, which PyTorch's restricted unpickler accepts, so a
+checkpoint someone shares cannot execute code when it is loaded. The one field that used to hold
+something else is the numpy RNG state: `np.random.get_state()` is a tuple with a numpy array, and
+checkpoints written before this module existed (including the light checkpoints
+`model_light.pt` of scripts/device/light_checkpoint.py) store it that way. Those still load with
+weights_only=True: the numpy array classes are allowed for that file only (they rebuild plain arrays
+and call nothing else), and only after the strict load has failed on exactly those classes.
+New checkpoints store the numpy state as tensors (`numpy_rng_state`).
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+__all__ = ["CheckpointError", "load_checkpoint", "numpy_rng_state", "set_numpy_rng_state"]
+
+# What the numpy arrays of the legacy RNG state need, by the names torch reports for them.
+_RECONSTRUCT = np._core.multiarray._reconstruct
+_NUMPY_SAFE = {
+    "numpy.ndarray": np.ndarray,
+    "numpy.dtype": np.dtype,
+    "numpy._core.multiarray._reconstruct": _RECONSTRUCT,
+    "numpy.core.multiarray._reconstruct": (_RECONSTRUCT, "numpy.core.multiarray._reconstruct"),  # numpy 1.x
+    "numpy.dtypes.UInt32DType": type(np.dtype(np.uint32)),
+}
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is missing, unreadable, unsafe to unpickle or of the wrong kind; names the file."""
+
+
+def load_checkpoint(path: str | Path, expected: str = "a helom.rl.checkpoint/1 training checkpoint") -> Any:
+    """`torch.load(path, map_location="cpu", weights_only=True)` with errors that name the file.
+
+    `expected` says what the caller wanted, for the error message. Raises CheckpointError when the
+    file is missing, is not a torch.save file (corrupt, truncated, another format) or holds Python
+    objects other than tensors and plain containers.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: checkpoint not found (expected {expected})")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        if not zipfile.is_zipfile(path):  # torch.save writes a zip archive; torch then tried raw pickle
+            raise CheckpointError(
+                f"{path}: not a torch.save file (corrupt or truncated?); expected {expected}"
+            ) from None
+        unsafe = _unsafe_globals(path)
+        if unsafe and set(unsafe) <= _NUMPY_SAFE.keys():
+            # the dtype class is needed too, though get_unsafe_globals_in_checkpoint does not list it
+            allowed = [_NUMPY_SAFE[k] for k in unsafe] + [_NUMPY_SAFE["numpy.dtypes.UInt32DType"]]
+            with torch.serialization.safe_globals(allowed):
+                try:
+                    return torch.load(path, map_location="cpu", weights_only=True)
+                except (pickle.UnpicklingError, RuntimeError) as e2:
+                    raise CheckpointError(f"{path}: not readable as {expected}: {e2}") from None
+        if unsafe:
+            raise CheckpointError(
+                f"{path}: refused to load: it holds Python objects ({', '.join(unsafe)}) where {expected} "
+                "holds only tensors, numbers, strings and containers of them; loading it would run "
+                "code from the file (torch.load weights_only=True)"
+            ) from None
+        raise CheckpointError(f"{path}: not readable as {expected} ({_first_line(e)})") from None
+    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as e:
+        raise CheckpointError(
+            f"{path}: not a torch.save file (corrupt or truncated?); expected {expected} ({_first_line(e)})"
+        ) from None
+
+
+def _unsafe_globals(path: Path) -> list[str]:
+    try:
+        return list(torch.serialization.get_unsafe_globals_in_checkpoint(path))
+    except Exception:  # not a zip file, or no readable pickle in it
+        return []
+
+
+def _first_line(e: BaseException) -> str:
+    """The line that says what went wrong (torch's weights-only errors open with boilerplate)."""
+    lines = [ln.strip() for ln in str(e).strip().splitlines() if ln.strip()]
+    for i, ln in enumerate(lines):
+        if ln.startswith("WeightsUnpickler error:"):
+            rest = ln.removeprefix("WeightsUnpickler error:").strip()
+            return rest or (lines[i + 1] if i + 1 < len(lines) else ln)
+    return lines[0] if lines else type(e).__name__
+
+
+def numpy_rng_state() -> dict[str, Any]:
+    """The legacy global numpy RNG state (`np.random.get_state()`) as tensors and numbers."""
+    name, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002
+    return {
+        "bit_generator": str(name),
+        "keys": torch.from_numpy(np.asarray(keys, dtype=np.int64)),  # uint32 values, exact in int64
+        "pos": int(pos),
+        "has_gauss": int(has_gauss),
+        "cached_gaussian": float(cached),
+    }
+
+
+def set_numpy_rng_state(state: Any) -> None:
+    """Restore what `numpy_rng_state` returned, or the tuple of `np.random.get_state()` (old checkpoints)."""
+    if isinstance(state, dict):
+        keys = state["keys"]
+        keys = keys.cpu().numpy() if isinstance(keys, torch.Tensor) else np.asarray(keys)
+        state = (
+            state["bit_generator"],
+            keys.astype(np.uint32),
+            int(state["pos"]),
+            int(state["has_gauss"]),
+            float(state["cached_gaussian"]),
+        )
+    np.random.set_state(state)  # noqa: NPY002

@@ -1,0 +1,134 @@
+"""Checkpoints load with weights_only=True; old ones still load; bad files give errors naming the file."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from toy_env import PointMassEnv, shrink
+
+from helom.envs.planner_train import load_frozen_policy
+from helom.rl import OnPolicyRunner, controller_config
+from helom.rl.checkpoint_io import CheckpointError, load_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _runner(seed: int = 0) -> OnPolicyRunner:
+    cfg = shrink(controller_config(seed=seed))
+    cfg.num_steps_per_env = 4
+    return OnPolicyRunner(PointMassEnv(8, seed=seed), cfg)
+
+
+def _legacy(path: Path, out: Path) -> Path:
+    """The file the code before helom.rl.checkpoint_io wrote: the numpy RNG state as its numpy tuple."""
+    ckpt = torch.load(path, weights_only=True)
+    d = ckpt["rng"]["numpy"]
+    ckpt["rng"]["numpy"] = (
+        d["bit_generator"],
+        d["keys"].numpy().astype(np.uint32),
+        d["pos"],
+        d["has_gauss"],
+        d["cached_gaussian"],
+    )
+    torch.save(ckpt, out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory) -> Path:
+    r = _runner()
+    r.learn(1)
+    np.random.seed(7)  # noqa: NPY002
+    np.random.rand(3)  # noqa: NPY002  (a non-trivial position in the stream)
+    return r.save(tmp_path_factory.mktemp("ckpt") / "model_1.pt")
+
+
+def test_new_checkpoint_needs_no_allow_list(saved):
+    assert torch.serialization.get_unsafe_globals_in_checkpoint(saved) == []
+    ckpt = torch.load(saved, map_location="cpu", weights_only=True)
+    assert ckpt["iteration"] == 1 and isinstance(ckpt["rng"]["numpy"]["keys"], torch.Tensor)
+
+
+def test_numpy_rng_restored_from_new_and_legacy_files(saved, tmp_path):
+    np.random.seed(7)  # noqa: NPY002
+    np.random.rand(3)  # noqa: NPY002
+    want = np.random.rand(5)  # noqa: NPY002  (what follows the saved state)
+    legacy = _legacy(saved, tmp_path / "legacy.pt")
+    assert "numpy.ndarray" in torch.serialization.get_unsafe_globals_in_checkpoint(legacy)
+    for path in (saved, legacy):
+        np.random.seed(123)  # noqa: NPY002
+        r = _runner(seed=5)
+        r.load(path)
+        assert r.iteration == 1
+        np.testing.assert_array_equal(np.random.rand(5), want)  # noqa: NPY002
+
+
+def _light_checkpoint_main():
+    spec = importlib.util.spec_from_file_location(
+        "light_checkpoint", ROOT / "scripts/device/light_checkpoint.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.main
+
+
+def test_light_checkpoint_converts_a_legacy_file(saved, tmp_path, capsys):
+    main = _light_checkpoint_main()
+    legacy = _legacy(saved, tmp_path / "legacy.pt")
+    light = tmp_path / "model_light.pt"
+    assert main([str(legacy), str(light)]) == 0
+    assert torch.serialization.get_unsafe_globals_in_checkpoint(light) == []
+    ckpt = torch.load(light, weights_only=True)
+    assert ckpt["obs"] == {} and ckpt["obs_history"] is None and ckpt["env"] is None
+    ref = torch.load(saved, weights_only=True)["rng"]["numpy"]
+    assert (
+        torch.equal(ckpt["rng"]["numpy"]["keys"], ref["keys"]) and ckpt["rng"]["numpy"]["pos"] == ref["pos"]
+    )
+    r = _runner(seed=3)
+    with pytest.warns(UserWarning, match="env state not restored"):  # the toy env has no state_dict
+        r.load(light)
+    assert r.iteration == 1
+    assert main([str(tmp_path / "nope.pt"), str(light)]) == 2
+    assert "nope.pt: checkpoint not found" in capsys.readouterr().err
+
+
+class _RunsCode:
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):  # unpickling it would create the marker file
+        return (Path.touch, (self.marker,))
+
+
+def test_bad_files_are_named(tmp_path):
+    marker = tmp_path / "code_ran"
+    evil = tmp_path / "evil.pt"
+    torch.save({"format": "helom.rl.checkpoint/1", "x": _RunsCode(marker)}, evil)
+    with pytest.raises(CheckpointError, match=r"evil\.pt: refused to load: it holds Python objects .*Path"):
+        load_checkpoint(evil)
+    assert not marker.exists()
+
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a checkpoint at all" * 10)
+    with pytest.raises(CheckpointError, match=r"corrupt\.pt: not a torch\.save file .*expected a helom"):
+        load_checkpoint(corrupt)
+    truncated = tmp_path / "truncated.pt"
+    torch.save({"a": torch.zeros(1000)}, tmp_path / "ok.pt")
+    raw = (tmp_path / "ok.pt").read_bytes()
+    truncated.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(CheckpointError, match=r"truncated\.pt: not a torch\.save file"):
+        load_checkpoint(truncated)
+    with pytest.raises(CheckpointError, match=r"missing\.pt: checkpoint not found"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+    other = tmp_path / "other.pt"
+    torch.save({"weights": torch.zeros(2)}, other)
+    with pytest.raises(CheckpointError, match=r"other\.pt: not a helom\.rl\.checkpoint/1 checkpoint"):
+        _runner().load(other)
+    # the planner's controller loader: a non-TorchScript, non-checkpoint file is named too
+    with pytest.raises(ValueError, match=r"corrupt\.pt: not a torch\.save file .*TorchScript policy"):
+        load_frozen_policy(corrupt)
