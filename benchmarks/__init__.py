@@ -1,0 +1,1 @@
+"""Benchmarks that run beside the package (peer comparisons)."""
