@@ -1,4 +1,4 @@
-"""Sim-to-real gap workflow (issue 4): replay, find, name, add, show.
+"""Sim-to-real gap workflow (issues 4, 15): replay, find, name, add, show.
 
     python scripts/sim2real_gap.py REC.npz [REC.npz ...] --out DIR [--test REC.npz ...]
 
@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iters", type=int, default=d.iters, help="Adam iterations per fit")
     ap.add_argument("--max-effects", type=int, default=d.max_effects)
     ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level")
+    ap.add_argument("--effects", nargs="*", default=[], help="restrict the library to these effects")
     ap.add_argument(
         "--window",
         type=float,
@@ -49,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         plots=not a.no_plots,
         actuator_net=a.actuator_net,
         window=a.window,
+        effects=tuple(a.effects),
     )
     try:
         run_workflow(a.recordings, a.out, a.test, opts)

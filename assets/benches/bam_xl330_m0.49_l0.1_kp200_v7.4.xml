@@ -6,7 +6,8 @@
   <worldbody>
     <body name="arm">
       <joint name="pendulum" type="hinge" axis="0 1 0"/>
-      <geom type="capsule" fromto="0 0 0 0 0 -0.1" size="0.005" mass="0" contype="0" conaffinity="0"/>
+      <geom type="capsule" fromto="0 0 0 0 0 -0.1" size="0.005" mass="0"
+            contype="0" conaffinity="0"/>
       <body name="mass" pos="0 0 -0.1">
         <inertial pos="0 0 0" mass="0.49" diaginertia="1e-7 1e-7 1e-7"/>
       </body>

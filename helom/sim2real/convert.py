@@ -1,4 +1,4 @@
-"""Converters from the real logs in shared/data/real to the measured-log format (docs/LOG_FORMAT.md).
+"""Converters from the real logs in data/real to the measured-log format (docs/LOG_FORMAT.md).
 
 The source files are only read. Each BAM file becomes one recording of the joint `pendulum` of the
 nominal bench written for its configuration (benches.bam_bench); the HEBI CSV becomes one

@@ -1,12 +1,7 @@
-"""What the fitting simulator needs to know about a nominal model, per recorded joint.
-
-The differentiable simulator (diffsim.py) treats each recorded joint as one degree of freedom with
-the model's inertia and gravity/passive torque tabulated over the joint's position, the other joints
-held at a reference pose. For the pendulum and single-actuator benches this is the model itself;
-for a multi-joint robot it neglects inertial coupling and contacts (the MuJoCo replay, which scores
-every model, does not): whole-robot logs with a measured drive torque add them as a load stream
-(load.py).
-"""
+"""What the fitting simulator and the model writer need to know about a nominal model, per recorded
+joint: its servo (position / velocity / motor actuators), joint damping, friction loss, armature,
+delay; plus the signal helpers (velocity estimates, zero-order hold) shared by the workflow. The
+multibody part (the chain the recorded joints form: bodies, axes, inertias) is in chain.py."""
 
 from __future__ import annotations
 
@@ -17,7 +12,6 @@ import numpy as np
 
 ROTOR_SUFFIX = "_rotor"
 TRANSMISSION_SUFFIX = "_transmission"
-N_TABLE = 256
 
 
 def find_servo(m: mujoco.MjModel, jid: int) -> tuple[int, int, int]:
@@ -57,7 +51,8 @@ def _range(lo_hi: np.ndarray, limited: bool) -> float:
 
 @dataclass
 class JointNominal:
-    """Nominal servo and joint parameters of one recorded joint."""
+    """Nominal servo and joint parameters of one recorded joint (the chain it moves with, its
+    inertia and gravity, are in chain.py)."""
 
     name: str
     jid: int
@@ -77,16 +72,11 @@ class JointNominal:
     fric_b: float  # MuJoCo friction-loss reference-acceleration damping b = 2 / (dmax timeconst)
     fric_d: float  # its impedance
     invweight0: float
-    table_lo: float
-    table_step: float
-    inertia_table: np.ndarray  # (N_TABLE,) M[dof, dof] incl. armature
-    torque_table: np.ndarray  # (N_TABLE,) gravity + passive spring torque at rest
-
-    def inertia(self, q: np.ndarray) -> np.ndarray:
-        return np.interp(q, self.table_lo + self.table_step * np.arange(N_TABLE), self.inertia_table)
-
-    def torque(self, q: np.ndarray) -> np.ndarray:
-        return np.interp(q, self.table_lo + self.table_step * np.arange(N_TABLE), self.torque_table)
+    stiffness: float  # joint spring (jnt_stiffness) and its rest position (qpos_spring)
+    springref: float
+    ctrl_lo: float  # the position servo's ctrlrange (MuJoCo clamps the command), +-inf if none
+    ctrl_hi: float
+    inertia0: float  # M[dof, dof] at qpos0 including armature (typical magnitude, backlash stiffness)
 
 
 @dataclass
@@ -96,9 +86,13 @@ class ModelNominal:
     joints: list[JointNominal]
 
 
-def extract(m: mujoco.MjModel, joint_names: list[str], qpos_ref: np.ndarray | None = None) -> ModelNominal:
-    """Tabulate the per-joint quantities of `m` the fitting simulator uses."""
+def extract(m: mujoco.MjModel, joint_names: list[str]) -> ModelNominal:
+    """The per-joint servo and joint quantities of `m` the fitting simulator and the writer use."""
     d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
     joints = []
     for name in joint_names:
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -109,25 +103,7 @@ def extract(m: mujoco.MjModel, joint_names: list[str], qpos_ref: np.ndarray | No
             raise ValueError(f"{name}: servo gear {m.actuator_gear[pos, 0]} != 1 is not supported")
         tc = max(m.dof_solref[dof, 0], 2 * m.opt.timestep)
         dmin, dmax = m.dof_solimp[dof, 0], m.dof_solimp[dof, 1]
-        if m.jnt_limited[jid]:
-            lo, hi = m.jnt_range[jid]
-            pad = 0.1 * (hi - lo)
-            lo, hi = lo - pad, hi + pad
-        elif int(m.jnt_type[jid]) == int(mujoco.mjtJoint.mjJNT_HINGE):
-            lo, hi = -2 * np.pi, 2 * np.pi
-        else:
-            lo, hi = -1.0, 1.0
-        grid = np.linspace(lo, hi, N_TABLE)
-        inert, torq = np.zeros(N_TABLE), np.zeros(N_TABLE)
-        M = np.zeros((m.nv, m.nv))
-        for i, qv in enumerate(grid):
-            d.qpos[:] = m.qpos0 if qpos_ref is None else qpos_ref
-            d.qpos[qadr] = qv
-            d.qvel[:] = 0
-            mujoco.mj_forward(m, d)
-            mujoco.mj_fullM(m, d, M)
-            inert[i] = M[dof, dof]
-            torq[i] = d.qfrc_passive[dof] - d.qfrc_bias[dof]
+        lo, hi = m.actuator_ctrlrange[pos] if m.actuator_ctrllimited[pos] else (-np.inf, np.inf)
         joints.append(
             JointNominal(
                 name=name,
@@ -148,10 +124,11 @@ def extract(m: mujoco.MjModel, joint_names: list[str], qpos_ref: np.ndarray | No
                 fric_b=2.0 / (dmax * tc),
                 fric_d=float(dmin),
                 invweight0=float(m.dof_invweight0[dof]),
-                table_lo=float(lo),
-                table_step=float(grid[1] - grid[0]),
-                inertia_table=inert,
-                torque_table=torq,
+                stiffness=float(m.jnt_stiffness[jid]),
+                springref=float(m.qpos_spring[qadr]),
+                ctrl_lo=float(lo),
+                ctrl_hi=float(hi),
+                inertia0=float(M[dof, dof]),
             )
         )
     return ModelNominal(timestep=float(m.opt.timestep), integrator=int(m.opt.integrator), joints=joints)

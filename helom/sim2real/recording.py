@@ -67,8 +67,8 @@ class Recording:
 
     @property
     def measured_load(self) -> bool:
-        """True if the load the rest of the robot puts on each recorded joint follows from the log:
-        a whole-robot log with the drive torque `tau` (helom/sim2real/load.py)."""
+        """A whole-robot log with the drive torque `tau`: the replay then starts a transmission
+        spring at the logged torque."""
         return self.whole_robot and self.tau is not None
 
     @property

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from helom.sim2real.diffsim import rotor_from_link
+from helom.sim2real.model_writer import DYNAMIC_FRICTION_PREFIX
 from helom.sim2real.nominal import (
     ROTOR_SUFFIX,
     TRANSMISSION_SUFFIX,
@@ -108,7 +109,8 @@ def replay_signals(
             f"{rec.path}: a floor recording (meta.floor) replays in a model with a geom '{FLOOR_NAME}': "
             f"build it from the recording's model_path ({rec.model_path})"
         )
-    if rec.servo_on is not None or torque_model is not None:
+    dyn = dynamic_friction(model, rec.joint_names)
+    if rec.servo_on is not None or torque_model is not None or dyn:
         m = copy.deepcopy(model)
     d = mujoco.MjData(m)
     h = m.opt.timestep
@@ -140,12 +142,13 @@ def replay_signals(
         mujoco.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
+        dofs = [jt.dof for jt in joints]
         for j, jt in enumerate(joints):
             if jt.rotor_qadr >= 0:
                 tau = (
                     rec.tau[i0, j]
                     if rec.measured_load
-                    else M[jt.dof, jt.dof] * a0[j] - (d.qfrc_passive[jt.dof] - d.qfrc_bias[jt.dof])
+                    else M[jt.dof, dofs] @ a0 - (d.qfrc_passive[jt.dof] - d.qfrc_bias[jt.dof])
                 )
                 d.qpos[jt.rotor_qadr] = rotor_from_link(rec.q[i0, j], tau, jt.spring_k, jt.deadband)
     for j, jt in enumerate(joints):
@@ -170,6 +173,7 @@ def replay_signals(
     step_times = t0 + h * np.arange(n_steps)
     kidx = zoh_index(rec.t, step_times)
     servo_prev = np.ones(J)
+    servo_last = np.zeros(J)  # servo torque of the last physics step (load-dependent friction)
     # joints not recorded: position servos at their logged targets, else held at the start pose
     hold_cmd: dict[int, int] = {}
     if rec.whole_robot:
@@ -205,12 +209,41 @@ def replay_signals(
             for j, jt in enumerate(joints):
                 tff = 0.0 if rec.tau_ff is None else rec.tau_ff[k, j]
                 d.qfrc_applied[jt.dof] = tau[j] + tff
+        if dyn and n == 0:  # the first step's own servo torque (the fitting simulator uses the same)
+            mujoco.mj_fwdActuation(m, d)
+            for _, _, _, acts, j in dyn:
+                servo_last[j] = float(sum(d.actuator_force[a] for a in acts))
+        for dof, base, (f_st, v_st, k_load), _, j in dyn:
+            m.dof_frictionloss[dof] = (
+                base + f_st * np.exp(-((d.qvel[dof] / v_st) ** 2)) + k_load * abs(servo_last[j])
+            )
         mujoco.mj_step(m, d)
+        for _, _, _, acts, j in dyn:
+            servo_last[j] = float(sum(d.actuator_force[a] for a in acts))
         record(n + 1)
     grid = h * np.arange(n_steps + 1)
     rel = rec.t[i0:i1] - t0
     at = lambda x: np.stack([np.interp(rel, grid, x[:, j]) for j in range(J)], axis=1)  # noqa: E731
     return {"q": at(qs), "qd": at(vs), "tau": at(taus)}
+
+
+def dynamic_friction(m: mujoco.MjModel, names: list[str]) -> list[tuple]:
+    """[(dof, written frictionloss, (static, velocity, coefficient), servo actuators, column)] of the
+    joints whose updated model carries speed- and load-dependent friction (model_writer.py)."""
+    out = []
+    for j, n in enumerate(names):
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, DYNAMIC_FRICTION_PREFIX + n)
+        if i < 0:
+            continue
+        a = int(m.numeric_adr[i])
+        p = tuple(float(x) for x in m.numeric_data[a : a + 3])
+        if p[1] <= 0:
+            raise ValueError(f"custom numeric {DYNAMIC_FRICTION_PREFIX + n}: velocity {p[1]} must be > 0")
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
+        pos, vel, _ = find_servo(m, jid)
+        dof = int(m.jnt_dofadr[jid])
+        out.append((dof, float(m.dof_frictionloss[dof]), p, [x for x in (pos, vel) if x >= 0], j))
+    return out
 
 
 def set_measured_state(

@@ -91,8 +91,11 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         "",
         "## Name: candidate effects",
         "",
-        f"Fitted by gradient descent through the differentiable simulator on {v['segments_fit']} segments, "
-        f"scored on {v['segments_val']} validation segments (nominal validation RMSE "
+        f"Fitted on {v['segments_fit']} segments by the fitting simulator "
+        f"`{report.get('fitting_simulator')}` "
+        "(warp_chain: coupled chain dynamics in Warp, gradients by wp.Tape; mujoco: the replay itself, "
+        f"Levenberg-Marquardt on finite differences), scored on {v['segments_val']} validation segments "
+        "(nominal validation RMSE "
         f"{v['nominal_rmse']:.4g} rad, final {v['final_rmse']:.4g} rad; validation RMSE = root of the "
         f"geometric mean over segments of segment MSE + noise^2). Score = that MSE x "
         f"(1 + {report['options']['penalty']} x parameters); an effect is added if it improves "
@@ -100,7 +103,8 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         f"{report['options']['alpha']}.",
         "",
         "Each step must also keep whole-recording replays of the training data (column 'train replay') "
-        f"within {100 * report['options']['long_tolerance']:.0f} % of the current model's. Held-out RMSE: "
+        f"within {100 * report['options']['long_tolerance']:.0f} % of the current model's (not checked for "
+        "floating-base logs). Held-out RMSE: "
         "MuJoCo replay of the held-out data with that single effect (round 1 only), whole-recording and "
         f"in {report['windowed']['window']:g} s windows.",
         "",
@@ -116,6 +120,7 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
             f"{_fmt(c.get('train_long_rmse'))} | {_fmt(c.get('heldout_rmse'))} | "
             f"{_fmt(c.get('heldout_rmse_windowed'))} |"
         )
+    L += _operating_point_lines(report)
     L += [
         "",
         "## Show: held-out data by regime",
@@ -139,6 +144,31 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         L.append(f"![{f}]({f})")
     L.append("")
     (out / "report.md").write_text("\n".join(L))
+
+
+def _operating_point_lines(report: dict) -> list[str]:
+    """The held-out operating-point test of the named effects (selection.py, step 2)."""
+    op = report.get("operating_points") or {}
+    if not op.get("tests"):
+        return ["", f"Held-out operating points: not tested ({op.get('skipped', 'no data')})."]
+    L = [
+        "",
+        f"**Held-out operating points** ({op['axis']}: {', '.join(op['points'])}): each named effect "
+        "refitted without each point and scored on it; it stays if dropping it worsens the pooled "
+        f"held-out-point segment MSE by >= {100 * report['options']['rel_min']:.0f} % with p <= "
+        f"{report['options']['alpha']}.",
+        "",
+        "| set | held-out-point RMSE | effect | improvement it brings | p | stays |",
+        "|---|---|---|---|---|---|",
+    ]
+    for t in op["tests"]:
+        for e in t["effects"]:
+            stays = "yes" if e["passes"] else "no"
+            L.append(
+                f"| {' + '.join(t['set'])} | {t['rmse']:.4g} | {e['effect']} | "
+                f"{100 * e['improvement']:.1f} % | {e['p_value']:.2g} | {stays} |"
+            )
+    return L
 
 
 def _cut(before: float, after: float) -> str:

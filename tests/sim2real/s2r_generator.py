@@ -1,8 +1,11 @@
-"""Synthetic "measured" recordings from a truth model with a hidden actuator effect.
+"""Synthetic "measured" recordings from a truth pendulum with a hidden actuator effect, small enough
+for the test suite (the benchmark, helom/sim2real/benchmark.py, draws larger cases of five plant
+families; its held-out seeds are never used here).
 
 The truth models are written here, as MJCF text, independently of the workflow's model writer; the
 workflow gets only the recordings and the nominal model. Truth parameters are returned to the test
-and never passed to the workflow.
+and never passed to the workflow. Effects whose magnitude varies per step (stribeck_friction,
+load_friction) are not generated here.
 """
 
 from __future__ import annotations
@@ -41,9 +44,8 @@ def _xml(effects: dict[str, dict[str, float]]) -> str:
             joint_extra.append(f'armature="{p["armature"]}"')
         elif name == "torque_limit":
             act_extra.append(f'forcelimited="true" forcerange="{-p["tau_max"]} {p["tau_max"]}"')
-            damping += p["speed_slope"]
-        elif name == "gain_mismatch":
-            kp, kv = KP * p["kp_scale"], KV * p["kd_scale"]
+        elif name == "gain_scale":
+            kp = KP * p["kp_scale"]
         elif name in ("series_elasticity", "backlash"):
             jm = p["rotor_inertia"]
             if name == "series_elasticity":
@@ -92,10 +94,9 @@ def random_effect(name: str, rng: np.random.Generator) -> dict[str, float]:
     if name == "series_elasticity":
         return {"stiffness": u(3.0, 6.0) * KP, "rotor_inertia": u(0.15, 0.35) * INERTIA}
     if name == "torque_limit":
-        return {"tau_max": u(0.5, 0.6), "speed_slope": u(0.02, 0.05)}
-    if name == "gain_mismatch":
-        s = u(0.55, 0.7) if rng.random() < 0.5 else u(1.5, 1.8)
-        return {"kp_scale": s, "kd_scale": u(0.5, 2.0)}
+        return {"tau_max": u(0.5, 0.6)}
+    if name == "gain_scale":
+        return {"kp_scale": u(0.55, 0.7) if rng.random() < 0.5 else u(1.5, 1.8)}
     if name == "armature":
         return {"armature": u(0.6, 1.5) * INERTIA}
     raise KeyError(name)

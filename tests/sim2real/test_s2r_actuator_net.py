@@ -12,7 +12,11 @@ from helom.sim2real.replay import replay
 
 
 def test_net_beats_ideal_pd(tmp_path):
-    truth = {"coulomb_friction": {"friction": 0.06}, "torque_limit": {"tau_max": 0.5, "speed_slope": 0.03}}
+    truth = {
+        "coulomb_friction": {"friction": 0.06},
+        "torque_limit": {"tau_max": 0.5},
+        "viscous_damping": {"damping": 0.03},
+    }
     train, test = make_case(tmp_path, truth, seed=3)
     tr = [load_recording(p) for p in train]
     te = [load_recording(p) for p in test]

@@ -10,17 +10,8 @@ from s2r_generator import make_case
 from s2r_walk import make_walk_log
 
 from helom.sim2real.recording import load_recording
-from helom.sim2real.workflow import (
-    MIN_WINDOW_SAMPLES,
-    HeldOut,
-    OptionError,
-    Options,
-    _Models,
-    _replay_windows,
-    run_workflow,
-    windowed_score,
-    windows,
-)
+from helom.sim2real.show import MIN_WINDOW_SAMPLES, HeldOut, Models, replay_windows, windowed_score, windows
+from helom.sim2real.workflow import OptionError, Options, run_workflow
 
 KP_SCALE = 0.6  # hidden effect of the walking log: walking servos 40 % softer than nominal
 ALPHA = 0.01
@@ -59,10 +50,10 @@ def test_windowed_score_separates_truth_from_nominal(soft_walk):
     """The scoring alone, given the truth model as the "updated" one (the workflow never sees it: its own
     naming of this effect is tested in test_s2r_whole_robot_fit.py)."""
     rec = soft_walk
-    models = _Models(rec.joint_names)
-    truth = {j: {"gain_mismatch": {"kp_scale": KP_SCALE, "kd_scale": 1.0}} for j in rec.joint_names}
+    models = Models(rec.joint_names)
+    truth = {j: {"gain_scale": {"kp_scale": KP_SCALE}} for j in rec.joint_names}
     wins = [windows(HeldOut(rec, 45, len(rec.t)), 0.5)]  # the last 70 %, 2.1 s
-    res_nom, res_truth = _replay_windows(models, wins, None), _replay_windows(models, wins, truth)
+    res_nom, res_truth = replay_windows(models, wins, None), replay_windows(models, wins, truth)
     # every window starts from the measured state (whole robot: base and front legs too)
     assert all(np.abs(r[0]).max() < 1e-12 for r in res_nom + res_truth)
     score = windowed_score(wins, res_nom, res_truth, eps2=1e-8, alpha=ALPHA)
@@ -88,7 +79,8 @@ def bench_case(tmp_path_factory):
 
 def test_window_longer_than_heldout_reproduces_whole_score(bench_case, tmp_path):
     train, test = bench_case
-    rep = run_workflow(train, tmp_path / "out", test, Options(plots=False, iters=40, window=100.0), **QUIET)
+    opts = Options(plots=False, iters=40, window=100.0, effects=("delay", "coulomb_friction", "gain_scale"))
+    rep = run_workflow(train, tmp_path / "out", test, opts, **QUIET)
     assert [e["name"] for e in rep["effects"]] == ["delay"], rep["effects"]
     w = rep["windowed"]
     assert w["windows"] == len(test)

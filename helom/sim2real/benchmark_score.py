@@ -1,0 +1,232 @@
+"""Scoring benchmark cases (benchmark.py) and the summary: every case's result, the targets, the
+confusion matrix (true effect x named effect).
+
+Targets (issue 15): >= 95 % of cases named exactly (the hidden set, no extra names), held-out RMSE
+cut >= 70 % on every case where something is named, nothing named on clean data, fitted parameters
+within 10 % of the truth.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from helom.sim2real.benchmark import EFFECTS, Case, draw_case
+
+CUT_MIN, EXACT_MIN, PARAM_TOL = 0.70, 0.95, 0.10
+
+
+def run_case(seed: int, work: Path, opts=None, keep: bool = False, log=lambda *_: None) -> dict:
+    """Draw, run the workflow on, and score case `seed`; the case folder is removed unless `keep`."""
+    from helom.sim2real.workflow import Options, run_workflow
+
+    work = Path(work) / f"case_{seed}"
+    t0 = time.time()
+    case = draw_case(seed, work / "data")
+    opts = opts or Options(plots=False)
+    try:
+        rep = run_workflow(case.train, work / "out", case.test, opts, log=log)
+        res = score(case, rep)
+        res["truth_gap"] = truth_gap(case, work / "data_truth", rep["heldout_gap"]["score"], opts.window)
+        res["truth_cut"] = 1.0 - res["truth_gap"] / res["gap_before"] if res["gap_before"] > 0 else 0.0
+    except Exception as e:  # a crash is a result too: it fails the case
+        res = dict(_base(case), error=f"{type(e).__name__}: {e}", exact=False, named=[])
+    res["seconds"] = time.time() - t0
+    if not keep:
+        shutil.rmtree(work, ignore_errors=True)
+    return res
+
+
+def truth_gap(case: Case, truth_dir: Path, score_kind: str, window: float) -> float:
+    """The held-out gap of the truth model itself (the same replay and score as the workflow's
+    headline): what the true parameters achieve from the measured states, noise and all."""
+    import mujoco
+
+    from helom.sim2real import show
+    from helom.sim2real.recording import load_recording
+
+    res = []
+    for p in case.test:
+        rec = load_recording(p)
+        m = mujoco.MjModel.from_xml_path(str(truth_dir / f"truth_g{rec.meta['gain']:g}.xml"))
+        h = show.HeldOut(rec, 0, len(rec.t))
+        parts = show.windows(h, window) if score_kind == "windowed" else [h]
+        res += [show.replay_one(m, w)["q"] - rec.q[w.i0 : w.i1] for w in parts]
+    return show.pooled_rmse(res)
+
+
+def _base(case: Case) -> dict:
+    return {
+        "seed": case.seed,
+        "family": case.family,
+        "truth": case.names,
+        "control_dt": case.control_dt,
+        "noise": case.noise,
+        "bits": case.bits,
+        "qd_logged": case.qd_logged,
+        "gains_train": case.gains_train,
+        "gains_test": case.gains_test,
+        "visibility": case.visibility,
+    }
+
+
+def score(case: Case, rep: dict) -> dict:
+    named = [e["name"] for e in rep["effects"]]
+    hl = rep["heldout_gap"]
+    before, after = hl["gap_before"], hl["gap_after"]
+    params = []
+    cfg = {e["name"]: e["params"] for e in rep["effects"]}
+    for j, effs in case.effects.items():
+        for e, ps in effs.items():
+            if e not in cfg:
+                continue
+            for p, truth in ps.items():
+                fitted = cfg[e][p] if not isinstance(cfg[e][p], dict) else cfg[e][p][j]
+                params.append(
+                    {
+                        "joint": j,
+                        "effect": e,
+                        "param": p,
+                        "truth": truth,
+                        "fitted": fitted,
+                        "rel_error": abs(fitted - truth) / max(abs(truth), 1e-12),
+                    }
+                )
+    return dict(
+        _base(case),
+        named=named,
+        exact=sorted(named) == sorted(case.names),
+        gap_before=before,
+        gap_after=after,
+        cut=1.0 - after / before if before > 0 else 0.0,
+        score=hl["score"],
+        noise_floor=rep["noise_floor"],
+        params=params,
+        max_param_error=max((p["rel_error"] for p in params), default=None),
+        fitting_simulator=rep.get("fitting_simulator"),
+        operating_points=rep.get("operating_points", {}).get("tests", [])
+        and [{t["effect"]: t["passes"] for t in x["effects"]} for x in rep["operating_points"]["tests"]],
+    )
+
+
+def load(path: Path) -> list[dict]:
+    path = Path(path)
+    if not path.is_file():
+        return []
+    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+
+
+def confusion(results: list[dict]) -> tuple[list[str], list[str], np.ndarray]:
+    """(rows: true effects + 'none (clean)', cols: named effects + 'nothing', counts): entry (i, j)
+    counts the cases with true effect i in which effect j was named (a two-effect case counts in
+    both of its rows; 'nothing' is a case where no effect was named)."""
+    rows = list(EFFECTS) + ["none (clean)"]
+    cols = list(EFFECTS) + ["nothing"]
+    C = np.zeros((len(rows), len(cols)), int)
+    for r in results:
+        truth = r["truth"] or ["none (clean)"]
+        for t in truth:
+            i = rows.index(t)
+            if not r["named"]:
+                C[i, -1] += 1
+            for n in r["named"]:
+                C[i, cols.index(n)] += 1
+    return rows, cols, C
+
+
+def targets(results: list[dict]) -> dict:
+    n = len(results)
+    exact = sum(r["exact"] for r in results)
+    named = [r for r in results if r["named"]]
+    cut_ok = [r for r in named if r.get("cut", 0) >= CUT_MIN]
+    clean = [r for r in results if not r["truth"]]
+    params = [p for r in results if r["exact"] for p in r.get("params", [])]
+    return {
+        "cases": n,
+        "exact": exact,
+        "exact_rate": exact / n if n else 0.0,
+        "named_cases": len(named),
+        "cut_ok": len(cut_ok),
+        "clean_cases": len(clean),
+        "clean_named_nothing": sum(not r["named"] for r in clean),
+        "params": len(params),
+        "params_within_10pct": sum(p["rel_error"] <= PARAM_TOL for p in params),
+        "errors": sum("error" in r for r in results),
+    }
+
+
+def _case_row(r: dict) -> str:
+    hidden, named = ", ".join(r["truth"]) or "-", ", ".join(r.get("named", [])) or "-"
+    if "error" in r:
+        crash = f"crashed: {r['error'][:80]}"
+        return f"| {r['seed']} | {r['family']} | {hidden} | {crash} | no | - | - | - | - | - |"
+    pe = r.get("max_param_error")
+    pe = "-" if pe is None else f"{100 * pe:.1f} %"
+    exact = "yes" if r["exact"] else "**no**"
+    gap = f"{r['gap_before']:.3g} -> {r['gap_after']:.3g}"
+    tc = r.get("truth_cut")
+    tc = "-" if tc is None or not r["truth"] else f"{100 * tc:.0f} %"
+    return (
+        f"| {r['seed']} | {r['family']} | {hidden} | {named} | {exact} | {gap} | {100 * r['cut']:.0f} % | "
+        f"{tc} | {pe} | {r.get('seconds', 0):.0f} |"
+    )
+
+
+def summary_md(results: list[dict], title: str, seeds_note: str) -> str:
+    tg = targets(results)
+    L = [f"# {title}", "", seeds_note, ""]
+    ok = lambda b: "met" if b else "**not met**"  # noqa: E731
+    exact = f"{tg['exact']} / {tg['cases']} ({100 * tg['exact_rate']:.0f} %)"
+    L += [
+        "| target | result | |",
+        "|---|---|---|",
+        f"| >= 95 % of cases named exactly | {exact} | {ok(tg['exact_rate'] >= EXACT_MIN)} |",
+        f"| held-out RMSE cut >= 70 % on each named case | {tg['cut_ok']} / {tg['named_cases']} | "
+        f"{ok(tg['cut_ok'] == tg['named_cases'])} |",
+        f"| nothing named on clean data | {tg['clean_named_nothing']} / {tg['clean_cases']} | "
+        f"{ok(tg['clean_named_nothing'] == tg['clean_cases'])} |",
+        f"| parameters within 10 % (exactly named cases) | {tg['params_within_10pct']} / {tg['params']} | "
+        f"{ok(tg['params_within_10pct'] == tg['params'])} |",
+        "",
+    ]
+    if tg["errors"]:
+        L += [f"Cases that crashed: {tg['errors']} (counted as failures).", ""]
+    L += [
+        "`cut` is 1 - held-out gap after / before (the report's headline: whole recordings for fixed-base "
+        "plants, 0.5 s windows for whole-robot logs); `truth cut` is what the truth model itself achieves "
+        "under the same replay and score (noise, quantisation and unknown initial rotor states limit it).",
+        "",
+        "| family | cases | exact | cut >= 70 % (named) |",
+        "|---|---|---|---|",
+    ]
+    for f in sorted({r["family"] for r in results}):
+        rs = [r for r in results if r["family"] == f]
+        nm = [r for r in rs if r["named"]]
+        cut = sum(r.get("cut", 0) >= CUT_MIN for r in nm)
+        L.append(f"| {f} | {len(rs)} | {sum(r['exact'] for r in rs)} | {cut} / {len(nm)} |")
+    rows, cols, C = confusion(results)
+    L += ["", "## Confusion matrix (true effect x named effect)", ""]
+    short = {
+        c: c.replace("_friction", "_fr")
+        .replace("series_elasticity", "series_el")
+        .replace("viscous_damping", "viscous")
+        for c in cols
+    }
+    L.append("| true \\ named | " + " | ".join(short[c] for c in cols) + " |")
+    L.append("|---" * (len(cols) + 1) + "|")
+    for i, r in enumerate(rows):
+        if C[i].sum() == 0:
+            continue
+        L.append(f"| {r} | " + " | ".join(str(x) if x else "." for x in C[i]) + " |")
+    L += ["", "## Every case", ""]
+    L.append(
+        "| seed | family | hidden | named | exact | held-out gap before -> after (rad) | cut | truth cut | "
+        "worst param error | s |"
+    )
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
+    L += [_case_row(r) for r in sorted(results, key=lambda r: r["seed"])]
+    return "\n".join(L) + "\n"

@@ -1,0 +1,403 @@
+"""Naming effects: which library effects does the data support? (the workflow's "name" step)
+
+The criterion, in order:
+1. Forward selection on held-out segments. Training recordings are cut into segments (two natural
+   periods of servo + load, 0.5-2 s); alternate segments fit and validate. Each round fits every
+   effect not yet named on top of the current set (and the current set again, as the fair baseline).
+   An effect is added if it lowers the geometric-mean validation-segment MSE by >= rel_min (10 %)
+   with p <= alpha (0.01; one-sided paired t-test on the per-segment log MSE ratios) and keeps
+   whole-recording replays of the training data no worse than the current model's (long_tolerance 0;
+   floating-base logs skip this: their whole-recording replay drifts whatever the model);
+   among those, the lowest validation MSE x (1 + penalty x parameters) wins. Swap / drop steps follow
+   (an effect found early may stand in for one found later). Selection stops at the noise floor.
+2. Held-out operating points. If the training recordings span several operating points (nominal
+   models, i.e. servo gains; else signal types, i.e. speeds), every named effect must also pay off on
+   operating points its fit has not seen: for each point, the set with and without the effect is
+   refitted on the other points and scored on all of that point's segments; an effect stays only if
+   removing it worsens the pooled held-out-point segment MSE by >= rel_min with p <= alpha (same
+   test). The weakest failing effect is dropped and the rest re-tested, until all pass.
+3. The named set must explain >= explain_min (50 %) of the nominal validation error; else nothing is
+   named and the workflow falls back to the actuator network.
+Effects are non-overlapping by construction (effects.py), so a flexible one cannot stand in for
+another's parameters.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from helom.sim2real.dataset import Config, Segment
+from helom.sim2real.effects import EFFECT_NAMES
+from helom.sim2real.fit import FitResult, copy_config
+
+
+@dataclass
+class Engine:
+    """The fitting simulator a selection runs on: the Warp chain simulator (gradients by wp.Tape) or
+    MuJoCo itself (mjfit.py, floating-base logs)."""
+
+    name: str
+    data: Any  # has .recs, .joint_names, .scales(ids), .segments(ids, length)
+    problem: Callable[[list[Segment], float], Any]
+    fit: Callable[..., list[FitResult]]  # (problem, candidates, scales, iters=, lr=)
+    refine: Callable[[Any, list[Config]], tuple[np.ndarray, np.ndarray]]
+
+
+def significance(seg_a: np.ndarray, seg_b: np.ndarray, eps2: float) -> tuple[float, float]:
+    """(relative improvement of B over A in geometric-mean segment MSE, one-sided p-value of a
+    paired t-test on the per-segment log ratios)."""
+    lr = np.log((seg_a + eps2) / (seg_b + eps2))
+    rel = 1.0 - float(np.exp(-np.mean(lr))) if np.isfinite(lr).all() else -np.inf
+    lr = lr[np.isfinite(lr)]
+    if len(lr) < 3 or np.allclose(lr, lr[0]):
+        return float(rel), (0.0 if len(lr) >= 3 and lr[0] > 0 else 1.0)
+    p = stats.ttest_1samp(lr, 0.0, alternative="greater").pvalue
+    return float(rel), float(p)
+
+
+def cfg_effects(cfg: Config, order: list[str]) -> list[dict]:
+    """Report form: [{"name", "params"}] in `order`; params scalar for one joint, else per joint."""
+    joints = list(cfg)
+    out = []
+    for e in order:
+        if len(joints) == 1:
+            params = dict(cfg[joints[0]].get(e, {}))
+        else:
+            params = {p: {j: cfg[j][e][p] for j in joints if e in cfg[j]} for p in cfg[joints[0]].get(e, {})}
+        out.append({"name": e, "params": params})
+    return out
+
+
+def restrict(cfg: Config, effects: tuple[str, ...]) -> Config:
+    return {j: {e: dict(v) for e, v in c.items() if e in effects} for j, c in cfg.items()}
+
+
+def auto_segment(scales) -> float:
+    """Two natural periods of the nominal servo + link (2 pi sqrt(I / kp)), within 0.5-2 s: long
+    enough that a segment tests the dynamics rather than its initial state."""
+    periods = [2 * np.pi * np.sqrt(s.inertia / max(s.kp, 1e-12)) for s in scales]
+    return float(np.clip(2 * np.median(periods), 0.5, 2.0))
+
+
+def operating_points(recs) -> tuple[str | None, list[str]]:
+    """(axis, label per recording): the nominal model (servo gain) if the recordings use several,
+    else their signal type (meta `signal` or `trajectory`) if several, else (None, [])."""
+    models = [str(r.model_path) for r in recs]
+    if len(set(models)) >= 2:
+        return "model", [r.model_path.stem for r in recs]
+    for key in ("signal", "trajectory"):
+        sig = [str(r.meta.get(key, "")) for r in recs]
+        if all(sig) and len(set(sig)) >= 2:
+            return key, sig
+    return None, []
+
+
+def _spread(segs: list, n: int) -> list:
+    """At most n of the segments, evenly spread over the list (so over the recordings): the fits' cost
+    grows with the segments, their information soon stops growing."""
+    if n <= 0 or len(segs) <= n:
+        return segs
+    return [segs[int(i)] for i in np.linspace(0, len(segs) - 1, n).round().astype(int)]
+
+
+class Selector:
+    """Forward selection with swaps on held-out segments, then the held-out operating-point test."""
+
+    def __init__(self, engine: Engine, opts, sigma: float, log=print):
+        self.engine, self.opts, self.log = engine, opts, log
+        data = engine.data
+        self.ids = list(range(len(data.recs)))
+        self.scales = data.scales(self.ids)
+        self.seg_len = opts.segment or auto_segment(self.scales)
+        segs = data.segments(self.ids, self.seg_len)
+        self.fit_s = _spread([s for k, s in enumerate(segs) if k % 2 == 0], opts.max_segments)
+        self.val_s = _spread([s for k, s in enumerate(segs) if k % 2 == 1], opts.max_segments)
+        if len(self.val_s) < 3:
+            raise ValueError(
+                f"only {len(self.val_s)} validation segments of {self.seg_len:.2g} s: "
+                "give longer or more recordings"
+            )
+        self.eps2 = max(sigma, 1e-6) ** 2
+        self.long_tol = np.inf if engine.name == "mujoco" else opts.long_tolerance
+        self.pf = engine.problem(self.fit_s, opts.burn_in)
+        self.pv = engine.problem(self.val_s, opts.burn_in)
+        # whole training recordings from their first sample: the long-horizon check of every step
+        self.p_long = engine.problem([Segment(i, 0, len(r.rec.t)) for i, r in enumerate(data.recs)], 0.0)
+        for p in (self.pf, self.pv, self.p_long):
+            p.eps2 = self.eps2
+        self.candidates: list[dict] = []
+        self._baseline = False
+        self.rounds: list[dict] = []
+        self.round1: list[FitResult] = []
+
+    def gm(self, sse: np.ndarray) -> np.ndarray:
+        """Geometric-mean validation segment MSE (+ eps2) per config."""
+        return np.exp(self.pv.objective(sse))
+
+    def long_mse(self, cfg: Config) -> float:
+        return float(np.exp(self.p_long.objective(self.p_long.evaluate([cfg])[0])[0]))
+
+    def _fit(self, problem, cands):
+        """Every candidate screened by a short fit; the `finalists` best (penalised fit objective)
+        and a refitted baseline (first candidate, `baseline`) refined by a full one, warm-started."""
+        o = self.opts
+        if len(cands) <= o.finalists + 1 or o.screen_iters >= o.iters:
+            return self.engine.fit(problem, cands, self.scales, iters=o.iters, lr=o.lr)
+        quick = self.engine.fit(problem, cands, self.scales, iters=o.screen_iters, lr=o.lr, keep=2)
+        rank = sorted(
+            range(len(cands)), key=lambda k: quick[k].fit_objective + np.log1p(o.penalty * quick[k].n_params)
+        )
+        final = sorted(set(rank[: o.finalists]) | ({0} if self._baseline else set()))
+        full = self.engine.fit(
+            problem,
+            [(cands[k][0], quick[k].config) for k in final],
+            self.scales,
+            iters=o.iters,
+            lr=o.lr,
+            keep=1,
+            fresh=False,
+        )
+        out = list(quick)
+        for k, r in zip(final, full, strict=True):
+            if r.fit_objective <= quick[k].fit_objective:
+                out[k] = r
+        return out
+
+    def _score(self, results: list[FitResult], seg_ref: np.ndarray, rnd: int, step: str, added: list[str]):
+        sse_v, _ = self.engine.refine(self.pv, [r.config for r in results])
+        seg_v, val = self.pv.segment_mse(sse_v), self.gm(sse_v)
+        o = self.opts
+        entries = []
+        for k, r in enumerate(results):
+            rel, p = significance(seg_ref, seg_v[k], self.eps2)
+            entries.append(
+                {
+                    "round": rnd,
+                    "step": step,
+                    "effects": list(r.effects),
+                    "added": added[k],
+                    "params": cfg_effects(r.config, list(r.effects)),
+                    "n_params": r.n_params,
+                    "fit_rmse": float(np.sqrt(np.exp(r.fit_objective))),
+                    "val_rmse": float(np.sqrt(val[k])),
+                    "val_score": float(val[k]) * (1 + o.penalty * r.n_params),
+                    "val_improvement": rel,
+                    "p_value": p,
+                    "significant": bool(rel >= o.rel_min and p <= o.alpha and np.isfinite(val[k])),
+                }
+            )
+        return entries, seg_v, val
+
+    def forward(self) -> tuple[tuple[str, ...], Config, float, float]:
+        """Step 1; returns (effects, config, nominal validation MSE, final validation MSE)."""
+        o, log = self.opts, self.log
+        sse0, _ = self.engine.refine(self.pv, [{}])
+        seg_cur = self.pv.segment_mse(sse0)[0]
+        val_nominal = float(self.gm(sse0)[0])
+        current: tuple[str, ...] = ()
+        cur_cfg: Config = {}
+        cur_val, cur_score = val_nominal, val_nominal
+        cur_long = self.long_mse({})
+        self.long_nominal = cur_long
+        sigma = np.sqrt(self.eps2)
+        library = [e for e in EFFECT_NAMES if e in o.effects] if o.effects else list(EFFECT_NAMES)
+        for rnd in range(1, o.max_effects + 1):
+            if current and np.sqrt(cur_val) <= o.stop_ratio * sigma:
+                log(f"round {rnd}: validation RMSE {np.sqrt(cur_val):.3g} is at the noise floor: stop")
+                break
+            cands = [(current + (e,), cur_cfg) for e in library if e not in current]
+            if not cands:
+                break
+            if current:  # the current set, refitted as long as the additions: the fair baseline
+                cands = [(current, cur_cfg)] + cands
+            t0 = time.time()
+            self._baseline = bool(current)
+            results = self._fit(self.pf, cands)
+            if current:
+                base, results, cands = results[0], results[1:], cands[1:]
+                sse_b, _ = self.engine.refine(self.pv, [base.config])
+                val_b = float(self.gm(sse_b)[0])
+                if val_b < cur_val:
+                    cur_cfg, seg_cur, cur_val = base.config, self.pv.segment_mse(sse_b)[0], val_b
+                    cur_score = val_b * (1 + o.penalty * base.n_params)
+            entries, seg_v, val = self._score(results, seg_cur, rnd, "add", [c[0][-1] for c in cands])
+            self.candidates += entries
+            if rnd == 1:
+                self.round1 = results
+            sig = [k for k, e in enumerate(entries) if e["significant"]]
+            best_any = min(range(len(entries)), key=lambda k: entries[k]["val_score"])
+            if not sig:
+                e = entries[best_any]
+                log(
+                    f"round {rnd}: best +{e['added']} val rmse {e['val_rmse']:.4g} (improvement "
+                    f"{100 * e['val_improvement']:.1f} %, p {e['p_value']:.2g}): not significant, stop "
+                    f"[{time.time() - t0:.1f} s]"
+                )
+                self.rounds.append({"round": rnd, "best": e["added"], "accepted": False})
+                break
+            # the best significant candidate that also keeps whole-recording replays of the training
+            # data: short segments with fitted initial states can favour models that drift over long runs
+            kb = None
+            for k in sorted(sig, key=lambda k: entries[k]["val_score"]):
+                entries[k]["train_long_rmse"] = float(np.sqrt(self.long_mse(results[k].config)))
+                if entries[k]["train_long_rmse"] ** 2 <= cur_long * (1 + self.long_tol):
+                    kb = k
+                    break
+            if kb is None:
+                log(f"round {rnd}: significant candidates all worsen whole-recording replays: stop")
+                self.rounds.append({"round": rnd, "best": entries[best_any]["added"], "accepted": False})
+                break
+            e = entries[kb]
+            log(
+                f"round {rnd}: +{e['added']} val rmse {e['val_rmse']:.4g} (improvement "
+                f"{100 * e['val_improvement']:.1f} %, p {e['p_value']:.2g}) accepted "
+                f"[{time.time() - t0:.1f} s]"
+            )
+            self.rounds.append({"round": rnd, "best": e["added"], "accepted": True})
+            current, cur_cfg, seg_cur = results[kb].effects, results[kb].config, seg_v[kb]
+            cur_val, cur_score, cur_long = float(val[kb]), e["val_score"], e["train_long_rmse"] ** 2
+            for _ in range(2 if len(current) >= 2 else 0):
+                # swap / drop step: an earlier choice may only have stood in for an effect found later
+                swaps, added = [], []
+                for old in current:
+                    rest = {j: {k: v for k, v in c.items() if k != old} for j, c in cur_cfg.items()}
+                    swaps.append((tuple(x for x in current if x != old), rest))
+                    added.append(f"drop {old}")
+                    for f in library:
+                        if f not in current:
+                            swaps.append((tuple(f if x == old else x for x in current), rest))
+                            added.append(f"{f} for {old}")
+                self._baseline = False
+                res_s = self._fit(self.pf, swaps)
+                ent_s, seg_s, val_sw = self._score(res_s, seg_cur, rnd, "swap", added)
+                self.candidates += ent_s
+                ks = min(range(len(ent_s)), key=lambda k: ent_s[k]["val_score"])
+                if ent_s[ks]["val_score"] >= cur_score:
+                    break
+                ent_s[ks]["train_long_rmse"] = float(np.sqrt(self.long_mse(res_s[ks].config)))
+                if ent_s[ks]["train_long_rmse"] ** 2 > cur_long * (1 + self.long_tol):
+                    break
+                log(f"round {rnd}: {ent_s[ks]['added']} (val rmse {ent_s[ks]['val_rmse']:.4g})")
+                self.rounds.append({"round": rnd, "swap": ent_s[ks]["added"]})
+                current, cur_cfg, seg_cur = res_s[ks].effects, res_s[ks].config, seg_s[ks]
+                cur_val, cur_score = float(val_sw[ks]), ent_s[ks]["val_score"]
+                cur_long = ent_s[ks]["train_long_rmse"] ** 2
+                if len(current) < 2:
+                    break
+        self.cur_long = cur_long
+        return current, cur_cfg, val_nominal, cur_val
+
+    def heldout_points(self, current: tuple[str, ...], cfg: Config) -> tuple[tuple[str, ...], Config, dict]:
+        """Step 2 (module docstring); returns the surviving effects, their config (refitted on all fit
+        segments if an effect was dropped) and the report of the test."""
+        o, data = self.opts, self.engine.data
+        axis, labels = operating_points([r.rec for r in data.recs])
+        report = {"axis": axis, "points": sorted(set(labels)), "tests": []}
+        if axis is None or not current:
+            report["skipped"] = "one operating point" if axis is None else "nothing to test"
+            return current, cfg, report
+        points = sorted(set(labels))
+        folds = []
+        for g in points:
+            tr = [i for i in self.ids if labels[i] != g]
+            te = [i for i in self.ids if labels[i] == g]
+            pf = self.engine.problem(_spread(data.segments(tr, self.seg_len), o.max_segments), o.burn_in)
+            pv = self.engine.problem(_spread(data.segments(te, self.seg_len), o.max_segments), o.burn_in)
+            pf.eps2 = pv.eps2 = self.eps2
+            folds.append((g, pf, pv))
+        cache: dict[tuple[str, ...], np.ndarray] = {}
+
+        def heldout_mse(effects: tuple[str, ...]) -> np.ndarray:
+            """Pooled per-segment MSE of `effects` on every point, fitted on the others."""
+            key = tuple(sorted(effects))
+            if key not in cache:
+                out = []
+                for _, pf, pv in folds:
+                    if effects:
+                        r = self.engine.fit(
+                            pf,
+                            [(effects, restrict(cfg, effects))],
+                            self.scales,
+                            iters=o.iters,
+                            lr=o.lr,
+                            keep=1,
+                            fresh=False,
+                        )
+                        c = r[0].config
+                    else:
+                        c = {}
+                    sse, _ = self.engine.refine(pv, [c])
+                    out.append(pv.segment_mse(sse)[0])
+                cache[key] = np.concatenate(out)
+            return cache[key]
+
+        kept = tuple(current)
+        while kept:
+            full = heldout_mse(kept)
+            tests = []
+            for e in kept:
+                rest = tuple(x for x in kept if x != e)
+                rel, p = significance(heldout_mse(rest), full, self.eps2)
+                tests.append(
+                    {
+                        "effect": e,
+                        "without": list(rest),
+                        "improvement": rel,
+                        "p_value": p,
+                        "passes": bool(rel >= o.rel_min and p <= o.alpha),
+                    }
+                )
+            report["tests"].append(
+                {"set": list(kept), "rmse": float(np.sqrt(np.mean(full))), "effects": tests}
+            )
+            failing = [t for t in tests if not t["passes"]]
+            if not failing:
+                break
+            worst = min(failing, key=lambda t: (t["improvement"], -t["p_value"]))
+            self.log(
+                f"held-out {axis}s: {worst['effect']} does not pay off on unseen points "
+                f"(improvement {100 * worst['improvement']:.1f} %, p {worst['p_value']:.2g}): dropped"
+            )
+            kept = tuple(x for x in kept if x != worst["effect"])
+        report["kept"] = list(kept)
+        if kept != tuple(current) and kept:
+            r = self.engine.fit(
+                self.pf,
+                [(kept, restrict(cfg, kept))],
+                self.scales,
+                iters=o.iters,
+                lr=o.lr,
+                keep=1,
+                fresh=False,
+            )
+            cfg = r[0].config
+            self.cur_long = self.long_mse(cfg)
+        elif not kept:
+            cfg = {}
+            self.cur_long = self.long_nominal
+        return kept, cfg, report
+
+    def run(self) -> dict:
+        o = self.opts
+        current, cur_cfg, val_nominal, _ = self.forward()
+        tried = list(current)
+        current, cur_cfg, points = self.heldout_points(current, cur_cfg)
+        val_final = float(self.gm(self.engine.refine(self.pv, [cur_cfg])[0])[0]) if current else val_nominal
+        explained = 1.0 - val_final / val_nominal if val_nominal > 0 else 0.0
+        explains_well = bool(current) and explained >= o.explain_min
+        return {
+            "named": list(current) if explains_well else [],
+            "config": copy_config(cur_cfg) if explains_well else {},
+            "tried": tried,
+            "val_nominal": val_nominal,
+            "val_final": val_final,
+            "explained": explained,
+            "explains_well": explains_well,
+            "operating_points": points,
+        }

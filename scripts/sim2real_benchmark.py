@@ -1,0 +1,79 @@
+"""Sim-to-real benchmark: random hidden-effect cases (helom/sim2real/benchmark.py) through the workflow.
+
+    python scripts/sim2real_benchmark.py --seeds heldout --out docs/sim2real/benchmark
+    python scripts/sim2real_benchmark.py --seeds 0-19 --out /tmp/tune        # tuning seeds
+
+Results go to OUT/results.jsonl, one line per case (a rerun skips the seeds already there), and
+OUT/README.md (targets, per-family counts, confusion matrix, every case). The held-out seeds
+(benchmark.HELDOUT_SEEDS) are the reported set: never tune on them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from helom.sim2real.benchmark import HELDOUT_SEEDS  # noqa: E402
+from helom.sim2real.benchmark_score import load, run_case, summary_md  # noqa: E402
+
+
+def parse_seeds(text: str) -> list[int]:
+    if text == "heldout":
+        return list(HELDOUT_SEEDS)
+    out = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", default="heldout", help="'heldout' or a list like 0-9,15")
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--work", type=Path, default=None, help="case folders (default: a temporary folder)")
+    ap.add_argument("--keep", action="store_true", help="keep every case's recordings and report")
+    ap.add_argument("--summary-only", action="store_true", help="rewrite README.md from results.jsonl")
+    a = ap.parse_args(argv)
+    seeds = parse_seeds(a.seeds)
+    held = set(seeds) <= set(HELDOUT_SEEDS)
+    if not held and set(seeds) & set(HELDOUT_SEEDS):
+        print("error: mixing held-out and tuning seeds", file=sys.stderr)
+        return 2
+    a.out.mkdir(parents=True, exist_ok=True)
+    res_path = a.out / "results.jsonl"
+    done = {r["seed"] for r in load(res_path)}
+    work = a.work or Path(tempfile.mkdtemp(prefix="helom_s2r_bench_"))
+    if not a.summary_only:
+        for s in seeds:
+            if s in done:
+                continue
+            r = run_case(s, work, keep=a.keep)
+            with res_path.open("a") as f:
+                f.write(json.dumps(r) + "\n")
+            err = f" {r['error']}" if "error" in r else ""
+            print(
+                f"seed {s} {r['family']}: hidden {r['truth']} named {r['named']} exact {r['exact']} "
+                f"cut {100 * r.get('cut', 0):.0f} % ({r['seconds']:.0f} s){err}",
+                flush=True,
+            )
+    results = [r for r in load(res_path) if r["seed"] in set(seeds)]
+    note = (
+        f"Held-out seeds {min(HELDOUT_SEEDS)}-{max(HELDOUT_SEEDS)} (helom.sim2real.benchmark.HELDOUT_SEEDS): "
+        "never used for tuning."
+        if held
+        else f"Tuning seeds {a.seeds}."
+    )
+    cmd = f"python scripts/sim2real_benchmark.py --seeds {a.seeds} --out {a.out}"
+    note += f" {len(results)} of {len(seeds)} cases run. Command: `{cmd}`."
+    (a.out / "README.md").write_text(summary_md(results, "Sim-to-real benchmark", note))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""The benchmark generator (helom/sim2real/benchmark.py, plants.py) and its scoring: cases are drawn
+from their seed; the generator's truth models (MuJoCo API, its own per-step friction) agree with the
+workflow's written models of the same parameters; the summary counts every case."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from helom.sim2real.benchmark import EFFECTS, HELDOUT_SEEDS, draw_case, simulate
+from helom.sim2real.benchmark_score import confusion, summary_md, targets
+from helom.sim2real.model_writer import updated_model
+from helom.sim2real.plants import apply_truth, draw_plant
+from helom.sim2real.recording import load_recording, save_recording
+from helom.sim2real.replay import replay
+
+
+def test_case_is_drawn_from_its_seed(tmp_path):
+    a = draw_case(24, tmp_path / "a", duration=1.5)
+    b = draw_case(24, tmp_path / "b", duration=1.5)
+    assert a.effects == b.effects and a.family == b.family and a.noise == b.noise
+    assert 24 not in HELDOUT_SEEDS
+    assert len(a.train) == 4 and len(a.test) == 2
+    recs = [load_recording(p) for p in a.train + a.test]
+    assert {r.meta["gain"] for r in recs[:4]} == set(a.gains_train)
+    assert recs[5].meta["gain"] not in a.gains_train  # an operating point the fit has not seen
+    assert len({r.model_path for r in recs}) == 3
+    truth = json.loads((tmp_path / "a" / "truth.json").read_text())
+    assert truth["names"] == a.names and not any("truth" in str(r.model_path) for r in recs)
+    np.testing.assert_array_equal(recs[0].q, load_recording(b.train[0]).q)
+
+
+CROSS = {
+    "coulomb+viscous": {"coulomb_friction": {"friction": 0.05}, "viscous_damping": {"damping": 0.02}},
+    "delay+gain": {"delay": {"delay": 0.02}, "gain_scale": {"kp_scale": 0.6}},
+    "stribeck+load": {
+        "stribeck_friction": {"static": 0.05, "velocity": 0.4},
+        "load_friction": {"coefficient": 0.1},
+    },
+    "series_elasticity": {"series_elasticity": {"stiffness": 20.0, "rotor_inertia": 0.002}},
+    "torque_limit+armature": {"torque_limit": {"tau_max": 0.4}, "armature": {"armature": 0.003}},
+}
+
+
+@pytest.mark.parametrize("name", list(CROSS))
+def test_truth_agrees_with_written_model(tmp_path, name):
+    """Two implementations of each effect: the generator's (plants.apply_truth, benchmark.simulate) and
+    the workflow's (model_writer + replay) give the same motion for the same parameters."""
+    plant = draw_plant("chain2", np.random.default_rng(5))
+    spec = plant.build(1.0)
+    spec.compile()
+    nominal = tmp_path / "nominal.xml"
+    nominal.write_text(spec.to_xml())
+    eff = {j: CROSS[name] for j in plant.joints}
+    spec = plant.build(1.0)
+    m0 = spec.compile()
+    dyn = {}
+    for j in plant.joints:
+        apply_truth(spec, m0, j, eff[j], dyn)
+    truth = spec.compile()
+    dt = 0.01
+    t = np.arange(0, 2.0, dt)
+    qc = 0.5 * np.sin(2 * np.pi * np.array([[0.7, 1.3]]) * t[:, None]) + 0.2 * np.sign(np.sin(3 * t))[:, None]
+    sim = simulate(truth, plant, qc, dt, dyn)
+    rec = load_recording(
+        save_recording(tmp_path / "r.npz", t, qc, sim["q"], plant.joints, nominal, dt, qd=sim["qd"])
+    )
+    # from 0.5 s on: the generator starts at rest with the rotor undeflected, the replay from the
+    # measured state with a rotor at the deflection the measured motion needs
+    q = replay(updated_model(nominal, plant.joints, eff), rec, 50)
+    assert np.ptp(rec.q[50:]) > 0.3
+    # measured: 7e-7 rad rigid (the nominal MJCF's 6 significant digits), 2e-3 rad with the rotor
+    # (its initial deflection is estimated from the measured motion), 1e-4 rad with friction that
+    # follows the servo torque (the replay's first step knows no earlier torque than its own)
+    err = np.abs(q - rec.q[50:]).max()
+    tol = {"series_elasticity": 5e-3, "stribeck+load": 5e-4}
+    assert err < tol.get(name, 1e-5), err
+    # and the effect matters: the nominal model is far off
+    assert np.abs(replay(mujoco.MjModel.from_xml_path(str(nominal)), rec, 50) - rec.q[50:]).max() > 0.01
+
+
+def test_summary_counts_every_case():
+    base = dict(family="pendulum", gap_before=0.1, params=[], seconds=1.0)
+    results = [
+        dict(
+            base,
+            seed=1,
+            truth=["delay"],
+            named=["delay"],
+            exact=True,
+            gap_after=0.01,
+            cut=0.9,
+            params=[{"rel_error": 0.01}],
+        ),
+        dict(
+            base,
+            seed=2,
+            truth=["delay", "backlash"],
+            named=["delay", "armature"],
+            exact=False,
+            gap_after=0.05,
+            cut=0.5,
+        ),
+        dict(base, seed=3, truth=[], named=[], exact=True, gap_after=0.1, cut=0.0),
+    ]
+    rows, cols, C = confusion(results)
+    assert C[rows.index("delay"), cols.index("delay")] == 2
+    assert C[rows.index("backlash"), cols.index("armature")] == 1
+    assert C[rows.index("none (clean)"), cols.index("nothing")] == 1
+    assert C[rows.index("backlash"), cols.index("delay")] == 1  # a two-effect case counts in both rows
+    assert C.sum() == 6 and set(EFFECTS) <= set(rows)
+    tg = targets(results)
+    assert (tg["exact"], tg["named_cases"], tg["cut_ok"], tg["clean_named_nothing"]) == (2, 2, 1, 1)
+    md = summary_md(results, "t", "note")
+    assert "| 2 | pendulum | delay, backlash | delay, armature | **no** |" in md and "**not met**" in md
