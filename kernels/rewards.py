@@ -1,13 +1,12 @@
-"""Controller reward terms of HeLoM Table III, their weighted sum, and episode termination.
+"""The Controller's rewards (HeLoM Table III) as one table, their weighted sum, and episode termination.
 
-Each `r_*` kernel writes its *unweighted* value into column `term_col` of `terms_out`
-(nworld, nterms); `reward_sum` then forms reward = sum_k weight_k * dt * term_k and accumulates the
-same weighted values into `episode_sum` (nworld, nterms), which `reset_reward_state` zeroes per world.
-
-Frames: base linear velocity and angular velocity are expressed in the *base* frame (as in
-legged_gym / DreamWaQ, whose velocity commands are base-frame commands), so r_tracking_xy compares
-the command with the base-frame planar velocity and r_velocity_penalty penalizes the base-frame
-vertical velocity; foot positions and their targets are in the base frame as well.
+`CONTROLLER_TERMS` is the table: one `RewardTerm` entry per term (name, kernel, weight field,
+inputs), from which the column order (`REWARD_TERMS`), the weights, the launches and the logged names
+derive (kernels/reward_table.py). The term kernels are in kernels/controller_reward_terms.py; each
+writes its *unweighted* value into its column of `terms` (nworld, nterms), and the one weighted sum
+forms reward = sum_k weight_k * dt * term_k and accumulates the same weighted values into
+`episode_sum` (nworld, nterms), which `reset_reward_state` zeroes per world. Every term counts in
+the one group "total" (the Controller has one critic).
 """
 
 import dataclasses
@@ -17,28 +16,74 @@ import numpy as np
 import torch
 import warp as wp
 
-from kernels.math import free_quat, projected_gravity, quat_rotate_inv
+from kernels.controller_reward_terms import (
+    r_action_rate,
+    r_joint_acc,
+    r_joint_deviation,
+    r_leg_lift,
+    r_orientation,
+    r_torque,
+    r_tracking_p,
+    r_tracking_xy,
+    r_tracking_z,
+    r_velocity_penalty,
+)
+from kernels.math import free_quat, projected_gravity
+from kernels.reward_table import RewardTable, RewardTerm, index_array, term_weights
 
 wp.set_module_options({"enable_backward": False})
 
-REWARD_TERMS: tuple[str, ...] = (
-    "r_tracking_xy",
-    "r_tracking_z",
-    "r_tracking_p",
-    "r_leg_lift",
-    "r_joint_deviation",
-    "r_joint_acc",
-    "r_torque",
-    "r_action_rate",
-    "r_velocity_penalty",
-    "r_orientation",
+CONTROLLER_TERMS: tuple[RewardTerm, ...] = (
+    RewardTerm(
+        "r_tracking_xy",
+        r_tracking_xy,
+        "w_tracking_xy",
+        ("qpos", "qvel", "base_qposadr", "base_dofadr", "cmd_vel_adr", "sigma_xy", "command"),
+    ),
+    RewardTerm(
+        "r_tracking_z",
+        r_tracking_z,
+        "w_tracking_z",
+        ("qvel", "base_dofadr", "cmd_yaw_adr", "sigma_z", "command"),
+    ),
+    RewardTerm(
+        "r_tracking_p",
+        r_tracking_p,
+        "w_tracking_p",
+        ("tracked_foot", "cmd_foot_adr", "sigma_p", "foot_pos", "command"),
+    ),
+    RewardTerm("r_leg_lift", r_leg_lift, "w_leg_lift", ("sensordata", "lift_touch_adr", "f_lift")),
+    RewardTerm(
+        "r_joint_deviation",
+        r_joint_deviation,
+        "w_joint_deviation",
+        ("qpos", "joint_qposadr", "default_joint_pos", "joint_weight"),
+    ),
+    RewardTerm(
+        "r_joint_acc", r_joint_acc, "w_joint_acc", ("qvel", "joint_dofadr", "dt"), outputs=("prev_qvel",)
+    ),
+    RewardTerm("r_torque", r_torque, "w_torque", ("actuator_force", "actuator_id")),
+    RewardTerm("r_action_rate", r_action_rate, "w_action_rate", ("action", "last_action")),
+    RewardTerm(
+        "r_velocity_penalty",
+        r_velocity_penalty,
+        "w_velocity_penalty",
+        ("qpos", "qvel", "base_qposadr", "base_dofadr"),
+    ),
+    RewardTerm("r_orientation", r_orientation, "w_orientation", ("qpos", "base_qposadr")),
 )
-"""Column order of the `terms` and `episode_sum` buffers."""
+"""The Controller's reward table (Table III), in the column order of `terms` and `episode_sum`."""
+
+REWARD_TERMS: tuple[str, ...] = tuple(t.name for t in CONTROLLER_TERMS)
+"""Column order of the `terms` and `episode_sum` buffers: the logged names of CONTROLLER_TERMS."""
+
+STEP_DATA = ("qpos", "qvel", "foot_pos", "command", "sensordata", "actuator_force", "action", "last_action")
+"""What `ControllerReward.compute` receives each step (names the entries' inputs may use)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class ControllerRewardConfig:
-    """Weights (Table III, multiplied by `dt` in `reward_sum`) and kernel constants."""
+    """Weights (Table III, multiplied by `dt` in the sum) and kernel constants."""
 
     dt: float = 0.02
     """Control period (s): reward weights are weight * dt, and r_joint_acc differentiates over dt."""
@@ -74,8 +119,8 @@ class ControllerRewardConfig:
     """Clip the summed step reward at 0 (legged_gym option; the paper does not say, so off)."""
 
     def weights(self) -> np.ndarray:
-        """Weights in REWARD_TERMS order (without the dt factor)."""
-        return np.array([getattr(self, "w_" + name[2:]) for name in REWARD_TERMS], dtype=np.float32)
+        """Weights in REWARD_TERMS order (without the dt factor), from CONTROLLER_TERMS."""
+        return term_weights(CONTROLLER_TERMS, self, "kernels/rewards.py CONTROLLER_TERMS")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,265 +136,17 @@ class TerminationConfig:
 
 
 # ---------------------------------------------------------------------------------------------
-# Reward terms (unweighted), launch (nworld,).
-
-
-@wp.func
-def _base_lin_vel(
-    qpos: wp.array2d[float], qvel: wp.array2d[float], worldid: int, qadr: int, dadr: int
-) -> wp.vec3:
-    v_world = wp.vec3(qvel[worldid, dadr], qvel[worldid, dadr + 1], qvel[worldid, dadr + 2])
-    return quat_rotate_inv(free_quat(qpos, worldid, qadr), v_world)
-
-
-@wp.kernel
-def r_tracking_xy(
-    # Model:
-    base_qposadr: int,
-    base_dofadr: int,
-    cmd_vel_adr: int,
-    sigma_xy: float,
-    term_col: int,
-    # Data in:
-    qpos_in: wp.array2d[float],
-    qvel_in: wp.array2d[float],
-    command_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """exp(-|v_cmd_xy - v_xy|^2 / sigma_xy), v_xy base-frame; v_cmd_xy = command[cmd_vel_adr:+2]."""
-    worldid = wp.tid()
-    v = _base_lin_vel(qpos_in, qvel_in, worldid, base_qposadr, base_dofadr)
-    ex = command_in[worldid, cmd_vel_adr] - v[0]
-    ey = command_in[worldid, cmd_vel_adr + 1] - v[1]
-    terms_out[worldid, term_col] = wp.exp(-(ex * ex + ey * ey) / sigma_xy)
-
-
-@wp.kernel
-def r_tracking_z(
-    # Model:
-    base_dofadr: int,
-    cmd_yaw_adr: int,
-    sigma_z: float,
-    term_col: int,
-    # Data in:
-    qvel_in: wp.array2d[float],
-    command_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """exp(-(w_cmd_z - w_z)^2 / sigma_z), w_z the base-frame yaw rate; w_cmd_z = command[cmd_yaw_adr]."""
-    worldid = wp.tid()
-    e = command_in[worldid, cmd_yaw_adr] - qvel_in[worldid, base_dofadr + 5]
-    terms_out[worldid, term_col] = wp.exp(-e * e / sigma_z)
-
-
-@wp.kernel
-def r_tracking_p(
-    # Model:
-    tracked_foot: wp.array[int],
-    cmd_foot_adr: int,
-    sigma_p: float,
-    term_col: int,
-    # Data in:
-    foot_pos_in: wp.array2d[wp.vec3],
-    command_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """sum_i exp(-|p_cmd_i - p_i|^2 / sigma_p) over commanded feet (base frame).
-
-    p_i = foot_pos_in[w, tracked_foot[i]], p_cmd_i = command[cmd_foot_adr + 3 i : cmd_foot_adr + 3 i + 3].
-    """
-    worldid = wp.tid()
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for i in range(tracked_foot.shape[0]):
-        a = cmd_foot_adr + 3 * i
-        p_cmd = wp.vec3(command_in[worldid, a], command_in[worldid, a + 1], command_in[worldid, a + 2])
-        e = p_cmd - foot_pos_in[worldid, tracked_foot[i]]
-        total += wp.exp(-wp.dot(e, e) / sigma_p)
-    terms_out[worldid, term_col] = total
-
-
-@wp.kernel
-def r_leg_lift(
-    # Model:
-    lift_touch_adr: wp.array[int],
-    f_lift: float,
-    term_col: int,
-    # Data in:
-    sensordata_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """sum_i I(F_z,i < f_lift), F_z,i = touch sensor value sensordata[lift_touch_adr[i]] (N)."""
-    worldid = wp.tid()
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for i in range(lift_touch_adr.shape[0]):
-        if sensordata_in[worldid, lift_touch_adr[i]] < f_lift:
-            total += 1.0
-    terms_out[worldid, term_col] = total
-
-
-@wp.kernel
-def r_joint_deviation(
-    # Model:
-    joint_qposadr: wp.array[int],
-    default_joint_pos: wp.array2d[float],
-    joint_weight: wp.array[float],
-    term_col: int,
-    # Data in:
-    qpos_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """sum_j joint_weight_j (q_j - q_default_j)^2; q_default = default_joint_pos[worldid % nbatch]."""
-    worldid = wp.tid()
-    drow = worldid % default_joint_pos.shape[0]
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for j in range(joint_qposadr.shape[0]):
-        e = qpos_in[worldid, joint_qposadr[j]] - default_joint_pos[drow, j]
-        total += joint_weight[j] * e * e
-    terms_out[worldid, term_col] = total
-
-
-@wp.kernel
-def r_joint_acc(
-    # Model:
-    joint_dofadr: wp.array[int],
-    dt: float,
-    term_col: int,
-    # Data in:
-    qvel_in: wp.array2d[float],
-    # Data out:
-    prev_qvel_out: wp.array2d[float],
-    terms_out: wp.array2d[float],
-):
-    """sum_j ((qd_t - qd_{t-1}) / dt)^2; then stores qd_t in `prev_qvel_out` (nworld, nj).
-
-    Launch exactly once per control step; `reset_reward_state` reseeds prev_qvel after a reset.
-    """
-    worldid = wp.tid()
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for j in range(joint_dofadr.shape[0]):
-        qd = qvel_in[worldid, joint_dofadr[j]]
-        acc = (qd - prev_qvel_out[worldid, j]) / dt
-        total += acc * acc
-        prev_qvel_out[worldid, j] = qd
-    terms_out[worldid, term_col] = total
-
-
-@wp.kernel
-def r_torque(
-    # Model:
-    actuator_id: wp.array[int],
-    term_col: int,
-    # Data in:
-    actuator_force_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """sum_a tau_a^2 over the listed actuators (mujoco_warp actuator_force)."""
-    worldid = wp.tid()
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for i in range(actuator_id.shape[0]):
-        tau = actuator_force_in[worldid, actuator_id[i]]
-        total += tau * tau
-    terms_out[worldid, term_col] = total
-
-
-@wp.kernel
-def r_action_rate(
-    # Model:
-    term_col: int,
-    # Data in:
-    action_in: wp.array2d[float],
-    last_action_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """|a_t - a_{t-1}|^2 over all action entries."""
-    worldid = wp.tid()
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for i in range(action_in.shape[1]):
-        e = action_in[worldid, i] - last_action_in[worldid, i]
-        total += e * e
-    terms_out[worldid, term_col] = total
-
-
-@wp.kernel
-def r_velocity_penalty(
-    # Model:
-    base_qposadr: int,
-    base_dofadr: int,
-    term_col: int,
-    # Data in:
-    qpos_in: wp.array2d[float],
-    qvel_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """v_z^2, v_z the base-frame vertical linear velocity."""
-    worldid = wp.tid()
-    v = _base_lin_vel(qpos_in, qvel_in, worldid, base_qposadr, base_dofadr)
-    terms_out[worldid, term_col] = v[2] * v[2]
-
-
-@wp.kernel
-def r_orientation(
-    # Model:
-    base_qposadr: int,
-    term_col: int,
-    # Data in:
-    qpos_in: wp.array2d[float],
-    # Data out:
-    terms_out: wp.array2d[float],
-):
-    """|g_xy|^2 of the base-frame unit gravity direction."""
-    worldid = wp.tid()
-    g = projected_gravity(free_quat(qpos_in, worldid, base_qposadr))
-    terms_out[worldid, term_col] = g[0] * g[0] + g[1] * g[1]
-
-
-# ---------------------------------------------------------------------------------------------
-# Sum, reset, termination.
-
-
-@wp.kernel
-def reward_sum(
-    # Model:
-    weight: wp.array[float],
-    dt: float,
-    only_positive: int,
-    # Data in:
-    terms_in: wp.array2d[float],
-    # Data out:
-    reward_out: wp.array[float],
-    episode_sum_out: wp.array2d[float],
-):
-    """reward = sum_k weight_k * dt * term_k (clipped at 0 if only_positive); episode_sum += each one.
-
-    Launch (nworld,). The episode sums hold the weighted (unclipped) per-term contributions.
-    """
-    worldid = wp.tid()
-    total = float(0.0)  # noqa: UP018 (Warp: dynamic, not constant)
-    for k in range(terms_in.shape[1]):
-        r = weight[k] * dt * terms_in[worldid, k]
-        episode_sum_out[worldid, k] = episode_sum_out[worldid, k] + r
-        total += r
-    if only_positive != 0:
-        total = wp.max(total, 0.0)
-    reward_out[worldid] = total
+# Reset, termination.
 
 
 @wp.kernel
 def reset_reward_state(
-    # Model:
-    joint_dofadr: wp.array[int],
     # Data in:
-    reset_in: wp.array[int],
     qvel_in: wp.array2d[float],
-    # Data out:
+    # In:
+    joint_dofadr: wp.array[int],
+    reset_in: wp.array[int],
+    # Out:
     episode_sum_out: wp.array2d[float],
     prev_qvel_out: wp.array2d[float],
 ):
@@ -365,15 +162,15 @@ def reset_reward_state(
 
 @wp.kernel
 def termination(
-    # Model:
+    # Data in:
+    qpos_in: wp.array2d[float],
+    # In:
     base_qposadr: int,
     min_base_height: float,
     max_gravity_xy: float,
     max_episode_steps: int,
-    # Data in:
-    qpos_in: wp.array2d[float],
     episode_step_in: wp.array[int],
-    # Data out:
+    # Out:
     done_out: wp.array[int],
     timeout_out: wp.array[int],
 ):
@@ -395,26 +192,19 @@ def termination(
 
 
 # ---------------------------------------------------------------------------------------------
-# Host-side helpers.
-
-
-def _index_array(owner: str, name: str, values: Sequence[int] | np.ndarray, device) -> wp.array:
-    arr = np.asarray(values)
-    if arr.ndim != 1 or arr.size == 0 or not np.issubdtype(arr.dtype, np.integer) or (arr < 0).any():
-        raise ValueError(
-            f"kernels/rewards.py {owner}: {name} must be a non-empty 1-D array of non-negative "
-            f"ints, got {arr!r}"
-        )
-    return wp.array(arr.astype(np.int32), dtype=int, device=device)
+# Host side.
 
 
 class ControllerReward:
-    """Owns `terms` (nworld, 10), `reward` (nworld,), `episode_sum` (nworld, 10), `prev_qvel` (nworld, nj).
+    """Owns `terms` (nworld, nterm), `reward` (nworld,), `episode_sum` (nworld, nterm), `prev_qvel`
+    (nworld, nj), each with a `*_torch` view (the first three are those of `table`, a RewardTable).
 
-    Columns follow REWARD_TERMS. Call `compute` once per control step after physics, read
-    `episode_sum` for logging, then `reset(mask, qvel)` for the worlds that were reset.
-    `tracked_foot` indexes the foot buffer given to `compute` (the two commanded front feet),
-    `lift_touch_adr` are the touch-sensor sensordata addresses of the same feet.
+    Columns follow `names` (REWARD_TERMS for the default `terms=CONTROLLER_TERMS`). Call `compute`
+    once per control step after physics, read `episode_sum` for logging, then `reset(mask, qvel)`
+    for the worlds that were reset. `tracked_foot` indexes the foot buffer given to `compute` (the
+    two commanded front feet), `lift_touch_adr` are the touch-sensor sensordata addresses of the same
+    feet. A table's entries may read STEP_DATA, the constants below (the constructor's index
+    arguments, `prev_qvel`) and any field of `cfg`.
     """
 
     def __init__(
@@ -434,51 +224,75 @@ class ControllerReward:
         cmd_vel_adr: int = 0,
         cmd_yaw_adr: int = 2,
         cmd_foot_adr: int = 3,
+        terms: Sequence[RewardTerm] = CONTROLLER_TERMS,
         device: wp.DeviceLike = None,
     ) -> None:
-        owner = "ControllerReward"
+        owner = "kernels/rewards.py ControllerReward"
         self.device = wp.get_device(device)
         self.nworld = nworld
         self.cfg = cfg
         self.base_qposadr = int(base_qposadr)
         self.base_dofadr = int(base_dofadr)
-        self.joint_qposadr = _index_array(owner, "joint_qposadr", joint_qposadr, self.device)
-        self.joint_dofadr = _index_array(owner, "joint_dofadr", joint_dofadr, self.device)
+        self.joint_qposadr = index_array(owner, "joint_qposadr", joint_qposadr, self.device)
+        self.joint_dofadr = index_array(owner, "joint_dofadr", joint_dofadr, self.device)
         nj = self.joint_qposadr.shape[0]
         if self.joint_dofadr.shape[0] != nj:
             raise ValueError(
-                f"kernels/rewards.py {owner}: joint_dofadr has {self.joint_dofadr.shape[0]} "
-                f"entries, joint_qposadr {nj}"
+                f"{owner}: joint_dofadr has {self.joint_dofadr.shape[0]} entries, joint_qposadr {nj}"
             )
         dq = np.atleast_2d(np.asarray(default_joint_pos, dtype=np.float32))
         if dq.ndim != 2 or dq.shape[1] != nj:
             raise ValueError(
-                f"kernels/rewards.py {owner}: default_joint_pos must be ({nj},) or (nbatch, {nj}), "
+                f"{owner}: default_joint_pos must be ({nj},) or (nbatch, {nj}), "
                 f"got {np.shape(default_joint_pos)}"
             )
         self.default_joint_pos = wp.array(dq, dtype=float, device=self.device)
         jw = np.ones(nj, np.float32) if joint_weight is None else np.asarray(joint_weight, np.float32)
         if jw.shape != (nj,):
-            raise ValueError(
-                f"kernels/rewards.py {owner}: joint_weight must have shape ({nj},), got {jw.shape}"
-            )
+            raise ValueError(f"{owner}: joint_weight must have shape ({nj},), got {jw.shape}")
         self.joint_weight = wp.array(jw, dtype=float, device=self.device)
-        self.tracked_foot = _index_array(owner, "tracked_foot", tracked_foot, self.device)
-        self.lift_touch_adr = _index_array(owner, "lift_touch_adr", lift_touch_adr, self.device)
-        self.actuator_id = _index_array(owner, "actuator_id", actuator_id, self.device)
+        self.tracked_foot = index_array(owner, "tracked_foot", tracked_foot, self.device)
+        self.lift_touch_adr = index_array(owner, "lift_touch_adr", lift_touch_adr, self.device)
+        self.actuator_id = index_array(owner, "actuator_id", actuator_id, self.device)
         self.cmd_vel_adr = int(cmd_vel_adr)
         self.cmd_yaw_adr = int(cmd_yaw_adr)
         self.cmd_foot_adr = int(cmd_foot_adr)
-        self.weight = wp.array(cfg.weights(), dtype=float, device=self.device)
-
-        nterm = len(REWARD_TERMS)
-        self.terms = wp.zeros((nworld, nterm), dtype=float, device=self.device)
-        self.reward = wp.zeros(nworld, dtype=float, device=self.device)
-        self.episode_sum = wp.zeros((nworld, nterm), dtype=float, device=self.device)
         self.prev_qvel = wp.zeros((nworld, nj), dtype=float, device=self.device)
-        self.terms_torch: torch.Tensor = wp.to_torch(self.terms)
-        self.reward_torch: torch.Tensor = wp.to_torch(self.reward)
-        self.episode_sum_torch: torch.Tensor = wp.to_torch(self.episode_sum)
+        constants = {
+            "base_qposadr": self.base_qposadr,
+            "base_dofadr": self.base_dofadr,
+            "joint_qposadr": self.joint_qposadr,
+            "joint_dofadr": self.joint_dofadr,
+            "default_joint_pos": self.default_joint_pos,
+            "joint_weight": self.joint_weight,
+            "tracked_foot": self.tracked_foot,
+            "lift_touch_adr": self.lift_touch_adr,
+            "actuator_id": self.actuator_id,
+            "cmd_vel_adr": self.cmd_vel_adr,
+            "cmd_yaw_adr": self.cmd_yaw_adr,
+            "cmd_foot_adr": self.cmd_foot_adr,
+            "prev_qvel": self.prev_qvel,
+        }
+        self.table = RewardTable(
+            nworld,
+            terms,
+            cfg,
+            data=STEP_DATA,
+            constants=constants,
+            only_positive=cfg.only_positive,
+            owner=owner,
+            device=self.device,
+        )
+        self.names = self.table.names
+        self.weight = self.table.weight
+        self.terms, self.reward, self.episode_sum = (
+            self.table.terms,
+            self.table.reward,
+            self.table.episode_sum,
+        )
+        self.terms_torch: torch.Tensor = self.table.terms_torch
+        self.reward_torch: torch.Tensor = self.table.reward_torch
+        self.episode_sum_torch: torch.Tensor = self.table.episode_sum_torch
 
     def compute(
         self,
@@ -492,51 +306,17 @@ class ControllerReward:
         last_action: wp.array,
     ) -> None:
         """Evaluates every term, the weighted reward and the episode sums (once per control step)."""
-        cfg, n, dev = self.cfg, self.nworld, self.device
-        col = {name: k for k, name in enumerate(REWARD_TERMS)}
-        bq, bd = self.base_qposadr, self.base_dofadr
-        out = [self.terms]
-        launches = (
-            (
-                r_tracking_xy,
-                [bq, bd, self.cmd_vel_adr, cfg.sigma_xy, col["r_tracking_xy"], qpos, qvel, command],
-            ),
-            (r_tracking_z, [bd, self.cmd_yaw_adr, cfg.sigma_z, col["r_tracking_z"], qvel, command]),
-            (
-                r_tracking_p,
-                [self.tracked_foot, self.cmd_foot_adr, cfg.sigma_p, col["r_tracking_p"], foot_pos, command],
-            ),
-            (r_leg_lift, [self.lift_touch_adr, cfg.f_lift, col["r_leg_lift"], sensordata]),
-            (
-                r_joint_deviation,
-                [
-                    self.joint_qposadr,
-                    self.default_joint_pos,
-                    self.joint_weight,
-                    col["r_joint_deviation"],
-                    qpos,
-                ],
-            ),
-            (r_torque, [self.actuator_id, col["r_torque"], actuator_force]),
-            (r_action_rate, [col["r_action_rate"], action, last_action]),
-            (r_velocity_penalty, [bq, bd, col["r_velocity_penalty"], qpos, qvel]),
-            (r_orientation, [bq, col["r_orientation"], qpos]),
-        )
-        for kernel, inputs in launches:
-            wp.launch(kernel, dim=n, inputs=inputs, outputs=out, device=dev)
-        wp.launch(
-            r_joint_acc,
-            dim=n,
-            inputs=[self.joint_dofadr, cfg.dt, col["r_joint_acc"], qvel],
-            outputs=[self.prev_qvel, self.terms],
-            device=dev,
-        )
-        wp.launch(
-            reward_sum,
-            dim=n,
-            inputs=[self.weight, cfg.dt, int(cfg.only_positive), self.terms],
-            outputs=[self.reward, self.episode_sum],
-            device=dev,
+        self.table.compute(
+            {
+                "qpos": qpos,
+                "qvel": qvel,
+                "foot_pos": foot_pos,
+                "command": command,
+                "sensordata": sensordata,
+                "actuator_force": actuator_force,
+                "action": action,
+                "last_action": last_action,
+            }
         )
 
     def reset(self, reset_mask: wp.array, qvel: wp.array) -> None:
@@ -544,7 +324,7 @@ class ControllerReward:
         wp.launch(
             reset_reward_state,
             dim=self.nworld,
-            inputs=[self.joint_dofadr, reset_mask, qvel],
+            inputs=[qvel, self.joint_dofadr, reset_mask],
             outputs=[self.episode_sum, self.prev_qvel],
             device=self.device,
         )
@@ -572,11 +352,11 @@ class Termination:
             termination,
             dim=self.nworld,
             inputs=[
+                qpos,
                 self.base_qposadr,
                 c.min_base_height,
                 c.max_gravity_xy,
                 int(c.max_episode_steps),
-                qpos,
                 episode_step,
             ],
             outputs=[self.done, self.timeout],

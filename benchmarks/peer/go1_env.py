@@ -33,7 +33,8 @@ from helom.sim.batched import BatchedSim, SimConfig
 from helom.sim.graph import CapturedStep
 from helom.sim.reset import reset_state_kernel
 from kernels.domain_rand import DomainRandConfig, DomainRandomizer
-from kernels.rewards import Termination, TerminationConfig, reward_sum
+from kernels.reward_table import reward_sum
+from kernels.rewards import Termination, TerminationConfig
 
 NOISE_ORDER = ("base_lin_vel", "base_ang_vel", "projected_gravity", "joint_pos", "joint_vel")
 """ObsNoise fields in the order kernels_signals.observations reads them."""
@@ -119,6 +120,8 @@ class Go1VelocityEnv:
                 ),
                 "noise": arr([getattr(task.noise, f) for f in NOISE_ORDER]),
                 "weights": arr([getattr(task.rewards, "w_" + t) for t in KS.REWARD_TERMS]),
+                "term_dt": arr(np.full(len(KS.REWARD_TERMS), self.dt)),
+                "term_group": arr(np.zeros(len(KS.REWARD_TERMS), np.int32), int),
                 "command_ranges": wp.zeros(6, dtype=float),
             }
             z = lambda *shape, dtype=float: wp.zeros(shape, dtype=dtype)  # noqa: E731
@@ -127,6 +130,7 @@ class Go1VelocityEnv:
             self.encoder_bias = z(n, nj)
             self.air, self.contact, self.peak = z(n, nf), z(n, nf), z(n, nf)
             self.terms, self.reward, self.episode_sum = z(n, nt), z(n), z(n, nt)
+            self.group_reward = z(n, 1)  # reward_sum's per-group column (one group: the total)
             self.finished_sum, self.finished_len = z(n, nt), z(n, dtype=int)
             self.episode_step, self.episode_start = z(n, dtype=int), z(n, dtype=int)
             self.push_time, self.cmd_time, self.heading_target = z(n), z(n), z(n)
@@ -344,8 +348,8 @@ class Go1VelocityEnv:
         wp.launch(
             reward_sum,
             dim=self.num_envs,
-            inputs=[k["weights"], self.dt, 0, self.terms],
-            outputs=[self.reward, self.episode_sum],
+            inputs=[k["weights"], k["term_dt"], k["term_group"], 0, self.terms],
+            outputs=[self.reward, self.group_reward, self.episode_sum],
         )
 
     def _reset_masked(self, mask: wp.array) -> None:

@@ -9,6 +9,7 @@ command sampler and the privileged critic observation. Everything between "actio
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -21,8 +22,9 @@ from helom.model.scene import SceneConfig
 from helom.sim.graph import CapturedStep
 from kernels.commands import CommandConfig, CommandSampler
 from kernels.observations import FootPosBase, PrivilegedObs
+from kernels.reward_table import RewardTerm
 from kernels.rewards import (
-    REWARD_TERMS,
+    CONTROLLER_TERMS,
     ControllerReward,
     ControllerRewardConfig,
     Termination,
@@ -49,9 +51,19 @@ class ControllerEnvConfig(LocomotionConfig):
 
 
 class ControllerEnv(LocomotionCore):
-    """Batched Controller task implementing helom.rl.env.VecEnv."""
+    """Batched Controller task implementing helom.rl.env.VecEnv.
 
-    def __init__(self, cfg: ControllerEnvConfig, scene: SceneConfig | None = None):
+    `reward_terms`: the reward table (kernels.rewards.CONTROLLER_TERMS, Table III); the rewards, the
+    episode sums and the logged names all follow it.
+    """
+
+    def __init__(
+        self,
+        cfg: ControllerEnvConfig,
+        scene: SceneConfig | None = None,
+        *,
+        reward_terms: Sequence[RewardTerm] = CONTROLLER_TERMS,
+    ):
         # Each random stream gets its own seed so that changing one never shifts another.
         cfg.commands = replace(cfg.commands, seed=int(cfg.seed) * 7919 + 1)
         super().__init__(cfg, scene, randomize_ground=True)
@@ -62,7 +74,6 @@ class ControllerEnv(LocomotionCore):
         with wp.ScopedDevice(dev):
             self.episode_step = wp.zeros(n, dtype=int)
             self.episode_start = wp.zeros(n, dtype=int)  # episode_step at the episode's start (stagger)
-            self.finished_sum = wp.zeros((n, len(REWARD_TERMS)), dtype=float)
             self.finished_len = wp.zeros(n, dtype=int)
         self.commands = CommandSampler(n, cfg.commands, cmd_default=self.default_command[None], device=dev)
         self.feet = FootPosBase(n, base_bodyid=self.base_bodyid, foot_siteid=self.foot_siteid, device=dev)
@@ -85,8 +96,11 @@ class ControllerEnv(LocomotionCore):
             tracked_foot=[0, 1],
             lift_touch_adr=self.foot_touch_adr[:2],
             actuator_id=self.actuator_id,
+            terms=reward_terms,
             device=dev,
         )
+        with wp.ScopedDevice(dev):  # the sums of each world's last finished episode, one per term
+            self.finished_sum = wp.zeros((n, len(self.reward.names)), dtype=float)
         self.termination = Termination(n, cfg.termination, base_qposadr=self.base_qposadr, device=dev)
 
         # torch side: views created once (never rebound)
@@ -217,7 +231,7 @@ class ControllerEnv(LocomotionCore):
         seconds = (self.finished_len_t.to(torch.float32) * self.dt).clamp(min=self.dt)
         per_second = self.finished_sum_t * (mask / seconds)[:, None]
         sums, count = per_second.sum(0), mask.sum()
-        return {name: (sums[k], count) for k, name in enumerate(REWARD_TERMS)}
+        return {name: (s, count) for name, s in self.reward.table.named(sums).items()}
 
     # ---- helpers ------------------------------------------------------------------------------------
     def set_command_ranges(self, low: np.ndarray, high: np.ndarray) -> None:

@@ -1,4 +1,5 @@
-"""kernels/planner_rewards.py: every term against numpy, sums and dt, lambdas, ablations, success."""
+"""kernels/planner_rewards.py (and its term kernels, its success test): every term against numpy, sums
+and dt, groups, lambdas, ablations, success."""
 
 import dataclasses
 import math
@@ -10,15 +11,9 @@ import numpy as np
 import pytest
 import warp as wp
 
-from kernels.planner_rewards import (
-    PLANNER_REWARD_TERMS,
-    PlannerReward,
-    PlannerRewardConfig,
-    PlannerTermination,
-    PlannerTerminationConfig,
-    lambda_push,
-    lambda_turn,
-)
+from kernels.planner_reward_terms import lambda_push, lambda_turn
+from kernels.planner_rewards import PLANNER_REWARD_TERMS, PlannerReward, PlannerRewardConfig
+from kernels.planner_termination import PlannerTermination, PlannerTerminationConfig
 
 NWORLD = 6
 NACT = 9
@@ -235,6 +230,11 @@ def test_reward_sum_weights_dt_and_episode_sums():
     weighted = ref * want_w * 0.02
     np.testing.assert_allclose(rew.reward.numpy(), weighted.sum(1), rtol=2e-4, atol=2e-5)
     np.testing.assert_allclose(rew.episode_sum.numpy(), weighted, rtol=2e-4, atol=2e-5)
+    # one reward column per group of PLANNER_TERMS (the critics), in order of first appearance
+    assert rew.groups == ("interaction", "goal", "regularization_terminal")
+    for g, (_, names) in enumerate(rew.table.group_terms()):
+        want = weighted[:, [COL[name] for name in names]].sum(1)
+        np.testing.assert_allclose(rew.group_reward.numpy()[:, g], want, rtol=2e-4, atol=2e-5)
     m, d, target, action, last_action = args
     rew.compute(m, d, target, action, last_action, wp.array([1, 0, 0, 1, 0, 0], dtype=int))
     np.testing.assert_allclose(rew.episode_sum_torch.numpy(), 2 * weighted, rtol=2e-4, atol=2e-5)

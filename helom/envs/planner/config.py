@@ -12,15 +12,14 @@ from helom.envs.planner.frozen_policy import FrozenPolicy
 from helom.model.scene import OBJECT_CONAFFINITY, OBJECT_CONTYPE, SceneConfig, load_spec
 from helom.objects import IrregularObject, ObjectRanges, add_irregular_to_spec
 from kernels.curriculum import CurriculumConfig
-from kernels.planner_rewards import PlannerRewardConfig, PlannerTerminationConfig
+from kernels.planner_rewards import PLANNER_TERMS, PlannerRewardConfig
+from kernels.planner_termination import PlannerTerminationConfig
+from kernels.reward_table import reward_groups
 from kernels.rewards import TerminationConfig
 
-REWARD_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("interaction", ("r_foot_obj", "r_foot_contact")),
-    ("goal", ("r_obj_tar", "r_obj_dir", "r_obj_yaw", "r_obj_turn")),
-    ("regularization_terminal", ("r_obj_tilt", "r_action_rate", "r_action_limits", "r_termination")),
-)
-"""Reward column k of the env = the weighted terms of group k (one critic each, package doc)."""
+REWARD_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = reward_groups(PLANNER_TERMS)
+"""Reward column k of the env = the weighted terms of group k (one critic each, package doc); the
+groups are those of the entries of kernels.planner_rewards.PLANNER_TERMS, in order of appearance."""
 
 PLANNER_OBS_LAYOUT = (
     ("p_object", 3),

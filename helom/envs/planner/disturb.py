@@ -25,7 +25,7 @@ def _quat_mul(a: wp.quat, b: wp.quat) -> wp.quat:
 
 @wp.kernel
 def disturb_object_midway(
-    # Model:
+    # In:
     seed: int,
     object_qposadr: int,
     object_dofadr: int,
@@ -33,14 +33,14 @@ def disturb_object_midway(
     latest_step: int,
     shift: wp.vec2,
     turn: wp.vec2,
-    # Data in:
     target_in: wp.array2d[float],
     d_task_in: wp.array[float],
     episode_step_in: wp.array[int],
     # Data out:
-    disturbed_out: wp.array[int],
     qpos_out: wp.array2d[float],
     qvel_out: wp.array2d[float],
+    # Out:
+    disturbed_out: wp.array[int],
 ):
     """Paper Fig. 5 disturbance, once per world (disturbed == 0): launch (nworld,).
 
@@ -83,11 +83,11 @@ def disturb_object_midway(
 
 @wp.kernel
 def object_yaw_kernel(
-    # Model:
-    object_qposadr: int,
     # Data in:
     qpos_in: wp.array2d[float],
-    # Data out:
+    # In:
+    object_qposadr: int,
+    # Out:
     yaw_out: wp.array[float],
 ):
     """World yaw of the object (for tests and evaluation); launch (nworld,)."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ import warp as wp
 
 from helom.envs import kernels as K
 from helom.envs.locomotion import FRONT_FEET, LocomotionCore
-from helom.envs.planner.config import REWARD_GROUPS, PlannerEnvConfig, friction_average, planner_scene
+from helom.envs.planner.config import PlannerEnvConfig, friction_average, planner_scene
 from helom.envs.planner.disturb import disturb_object_midway, object_yaw_kernel
 from helom.envs.planner.frozen_policy import (
     FrozenController,
@@ -41,14 +42,25 @@ from kernels.curriculum import PLANNER_TARGET_HI, PLANNER_TARGET_LO, Curriculum
 from kernels.planner_command import planner_command
 from kernels.planner_obs import PlannerObs, PlannerPrivilegedObs, planner_privileged_obs
 from kernels.planner_outcome import finish_planner_episodes, planner_outcome
-from kernels.planner_rewards import PLANNER_REWARD_TERMS, PlannerReward, PlannerTermination
+from kernels.planner_rewards import PLANNER_TERMS, PlannerReward, PlannerTermination
+from kernels.reward_table import RewardTerm
 from kernels.rewards import Termination
 
 
 class PlannerEnv:
-    """Batched Planner task implementing helom.rl.env.VecEnv (package doc)."""
+    """Batched Planner task implementing helom.rl.env.VecEnv (package doc).
 
-    def __init__(self, cfg: PlannerEnvConfig, controller: FrozenPolicy):
+    `reward_terms`: the reward table (kernels.planner_rewards.PLANNER_TERMS); the reward columns
+    (its groups), the episode sums and the logged names all follow it.
+    """
+
+    def __init__(
+        self,
+        cfg: PlannerEnvConfig,
+        controller: FrozenPolicy,
+        *,
+        reward_terms: Sequence[RewardTerm] = PLANNER_TERMS,
+    ):
         self.cfg = cfg
         self.controller = controller
         n = int(cfg.num_envs)
@@ -157,7 +169,6 @@ class PlannerEnv:
             self.last_outcome = wp.zeros(n, dtype=int)
             self.last_time = wp.full(n, -1.0, dtype=float)
             self.last_length = wp.zeros(n, dtype=int)
-            self.last_sum = wp.zeros((n, len(PLANNER_REWARD_TERMS)), dtype=float)
             self.disturbed = wp.zeros(n, dtype=int)
             self._object_yaw = wp.zeros(n, dtype=float)
 
@@ -174,11 +185,13 @@ class PlannerEnv:
             object_geomid=self.object_geoms,
             action_low=self.command_low,
             action_high=self.command_high,
-            term_group=_term_groups(),
+            terms=reward_terms,
             device=dev,
         )
         self.rewards = self.reward.group_reward
-        """(N, 3) reward columns, one per REWARD_GROUPS entry (one critic each)."""
+        """(N, ngroup) reward columns, one per group of the table (REWARD_GROUPS: one critic each)."""
+        with wp.ScopedDevice(dev):  # the sums of each world's last finished episode, one per term
+            self.last_sum = wp.zeros((n, len(self.reward.names)), dtype=float)
         self.obs = PlannerObs(
             n,
             base_qposadr=core.base_qposadr,
@@ -223,7 +236,7 @@ class PlannerEnv:
         self.last_sum_t = t(self.last_sum)
         self.critic_t = t(self.critic)
         self.obs_dims = {"policy": self.obs.nobs, "critic": self.obs.nobs + self.priv.npriv}
-        self.reward_names = [name for name, _ in REWARD_GROUPS]
+        self.reward_names = list(self.reward.groups)
         self._step_graph = CapturedStep(
             "PlannerEnv.step",
             dev,
@@ -376,8 +389,8 @@ class PlannerEnv:
                 self.object_size,
             ],
             outputs=[
-                self.place_rng,
                 d.qpos,
+                self.place_rng,
                 self.target,
                 self.command,
                 self.command_raw,
@@ -448,7 +461,7 @@ class PlannerEnv:
                 self.reward.d_task,
                 self.episode_step,
             ],
-            outputs=[self.disturbed, d.qpos, d.qvel],
+            outputs=[d.qpos, d.qvel, self.disturbed],
             device=self.core.sim.device,
         )
 
@@ -457,7 +470,7 @@ class PlannerEnv:
         wp.launch(
             object_yaw_kernel,
             dim=self.num_envs,
-            inputs=[self.object_qposadr, self.core.sim.d.qpos],
+            inputs=[self.core.sim.d.qpos, self.object_qposadr],
             outputs=[self._object_yaw],
             device=self.core.sim.device,
         )
@@ -484,21 +497,9 @@ class PlannerEnv:
     def config_dict(self) -> dict:
         out = asdict(self.cfg)
         out["controller_policy"] = self.controller.source
-        out["reward_groups"] = {name: list(terms) for name, terms in REWARD_GROUPS}
+        out["reward_groups"] = {name: list(terms) for name, terms in self.reward.table.group_terms()}
         return out
 
     def export_info(self) -> dict:
         """Deployment facts of the Planner policy for its JSON sidecar."""
         return planner_export_info(self)
-
-
-def _term_groups() -> np.ndarray:
-    """Column of each PLANNER_REWARD_TERMS entry in the env's reward (its REWARD_GROUPS index)."""
-    group = np.full(len(PLANNER_REWARD_TERMS), -1, np.int32)
-    for g, (_, names) in enumerate(REWARD_GROUPS):
-        for name in names:
-            group[PLANNER_REWARD_TERMS.index(name)] = g
-    if (group < 0).any():
-        missing = [PLANNER_REWARD_TERMS[k] for k in np.nonzero(group < 0)[0]]
-        raise ValueError(f"helom/envs/planner/config.py REWARD_GROUPS: terms {missing} belong to no group")
-    return group

@@ -29,7 +29,7 @@ def _support_extent(is_cyl: int, half: wp.vec3, object_yaw: float, u: wp.vec2) -
 
 @wp.kernel
 def place_episode(
-    # Model:
+    # In:
     seed: int,
     base_qposadr: int,
     object_qposadr: int,
@@ -41,15 +41,15 @@ def place_episode(
     lateral: wp.vec2,
     drop_height: float,
     cmd_default: wp.array[float],
-    # Data in:
     mask_in: wp.array[int],
     curriculum_target_in: wp.array2d[float],
     curriculum_level_in: wp.array2d[int],
     object_type_in: wp.array[int],
     object_size_in: wp.array[wp.vec3],
     # Data out:
-    rng_counter_out: wp.array[int],
     qpos_out: wp.array2d[float],
+    # Out:
+    rng_counter_out: wp.array[int],
     target_out: wp.array2d[float],
     command_out: wp.array2d[float],
     command_raw_out: wp.array2d[float],

@@ -8,10 +8,9 @@ from typing import TYPE_CHECKING
 import torch
 import warp as wp
 
-from helom.envs.planner.config import PLANNER_OBS_LAYOUT, REWARD_GROUPS
+from helom.envs.planner.config import PLANNER_OBS_LAYOUT
 from kernels.commands import COMMAND_LAYOUT
 from kernels.planner_outcome import OUTCOME_NAMES, OUTCOME_SUCCESS
-from kernels.planner_rewards import PLANNER_REWARD_TERMS
 
 if TYPE_CHECKING:
     from helom.envs.planner.env import PlannerEnv
@@ -33,7 +32,7 @@ def episode_stats(env: PlannerEnv) -> tuple[dict[str, torch.Tensor], dict[str, t
     log["curriculum_level_yaw"] = levels[:, 1].mean()
     seconds = (env.last_length_t.float() * env.dt).clamp(min=env.dt)[:, None]
     per_second = ((env.last_sum_t / seconds) * valid[:, None]).sum(0) / count
-    episode = {name: per_second[k] for k, name in enumerate(PLANNER_REWARD_TERMS)}
+    episode = env.reward.table.named(per_second)
     return episode, log
 
 
@@ -109,5 +108,5 @@ def planner_export_info(env: PlannerEnv) -> dict:
             "history_length": env.controller.history_length,
             "env": env.controller.info.get("env", {}),
         },
-        "reward_groups": [[name, list(terms)] for name, terms in REWARD_GROUPS],
+        "reward_groups": [[name, list(terms)] for name, terms in env.reward.table.group_terms()],
     }
