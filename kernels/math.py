@@ -45,14 +45,6 @@ def projected_gravity(q: wp.quat) -> wp.vec3:
 
 
 @wp.func
-def rotate_yaw_inv(yaw: float, v: wp.vec3) -> wp.vec3:
-    """Expresses the world vector `v` in the heading frame rotated by `yaw` about world z."""
-    c = wp.cos(yaw)
-    s = wp.sin(yaw)
-    return wp.vec3(c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2])
-
-
-@wp.func
 def wrap_to_pi(a: float) -> float:
     """Maps the angle `a` (rad) to [-pi, pi)."""
     two_pi = 2.0 * wp.pi

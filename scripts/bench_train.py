@@ -26,7 +26,9 @@ import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import train  # noqa: E402  (scripts/train.py: the runner a training run uses)
+import train  # noqa: E402  (scripts/train.py: the config a training run uses)
+
+from helom.train.build import build  # noqa: E402
 
 
 def bench(
@@ -39,16 +41,10 @@ def bench(
 ) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         args = ["--device", device, "--num-envs", str(num_envs), "--no-progress", "--stage", stage]
+        args += ["--save-interval", str(10**9)]  # no checkpoint inside the timed window
         a = train.parse_args(args + (["--controller", controller] if controller else []))
-        a.save_interval = 10**9  # no checkpoint inside the timed window
-        if stage == "planner":
-            from helom.envs.planner_train import build_planner
-
-            runner, env = build_planner(device, num_envs, a, Path(tmp))
-            sim = env.core.sim
-        else:
-            runner, env = train.build_controller(device, num_envs, a, Path(tmp))
-            sim = env.sim
+        runner, env = build(train.train_config_from_args(a).resolved(), Path(tmp))
+        sim = env.core.sim if stage == "planner" else env.sim
         runner.learn(warmup)
         wp.synchronize_device(sim.device)
         steps0, t0 = runner.total_env_steps, time.perf_counter()

@@ -4,11 +4,19 @@
     python scripts/train.py --device cuda --num-envs 4096 --iterations 1500
     python scripts/train.py --device cuda --resume runs/controller/model_500.pt --iterations 500
     python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/controller/policy.pt
+    python scripts/train.py --stage planner --controller ... --preset no_curriculum   # a Table I ablation
+    python scripts/train.py --set runner.ppo.learning_rate=3e-4 --set env.rewards.sigma_xy=0.05
     NCCL_NVLS_ENABLE=0 torchrun --nproc_per_node=4 scripts/train.py --distributed --device cuda \
         --num-envs 16384                                   # 4 GPUs, 4096 envs each
 
-Writes TensorBoard logs, checkpoints (with the resolved config as JSON beside each), a training-curve
-PNG and the exported policy (TorchScript + JSON sidecar) under --log-dir.
+Every setting is a field of the stage's config tree (helom/train/config.py: ControllerTrainConfig,
+PlannerTrainConfig), where its default lives; --set PATH=VALUE sets any field by dotted path, the
+named flags below are shorthands for the common ones and have no defaults of their own. Order: presets,
+then the named flags, then --set / --env in the order given.
+
+Writes TensorBoard logs, checkpoints (with the resolved learner and env config as JSON beside each),
+the whole tree as train_config.json, a training-curve PNG and the exported policy (TorchScript + JSON
+sidecar) under --log-dir.
 """
 
 from __future__ import annotations
@@ -17,7 +25,6 @@ import argparse
 import dataclasses
 import json
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -27,59 +34,91 @@ from helom.sim.actuator_options import (  # noqa: E402
     add_actuator_model_args,
     check_actuator_model_args,
 )
-from helom.sim.device import DeviceError, resolve_device  # noqa: E402
+from helom.sim.device import DeviceError  # noqa: E402
+from helom.train.presets import PRESETS  # noqa: E402
 
-DEFAULTS = {  # (num_envs, iterations) by device kind: CPU runs are smoke/quickstart sized
-    "cpu": (48, 120),
-    "cuda": (4096, 1500),
+FLAGS = {  # flag dest -> field of the tree it sets
+    "device": "device",
+    "num_envs": "num_envs",
+    "iterations": "iterations",
+    "seed": "seed",
+    "max_minutes": "max_minutes",
+    "save_interval": "runner.save_interval",
+    "steps_per_env": "runner.num_steps_per_env",
+    "controller": "controller",
 }
+SWITCHES = {"no_progress": "runner.progress_bar=false", "snapshots": "snapshots=true"}
+ABLATION_FLAGS = ("no_curriculum", "no_turn_reward", "no_phase_weights", "no_smoothness")
+"""Old flags, aliases of the presets of the same name."""
+
+
+class _Prefixed(argparse.Action):
+    """Appends PREFIX + value to dest: --env KEY=VALUE is --set env.KEY=VALUE, in argument order."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        items = list(getattr(namespace, self.dest) or [])
+        items.append(self.const + values)
+        setattr(namespace, self.dest, items)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--stage", choices=("controller", "planner"), default="controller")
-    p.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N")
-    p.add_argument("--num-envs", type=int, default=None, help="parallel environments (cpu 48, cuda 4096)")
-    p.add_argument("--iterations", type=int, default=None, help="PPO iterations (cpu 120, cuda 1500)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--resume", type=Path, default=None, help="checkpoint to continue exactly from")
-    p.add_argument("--log-dir", type=Path, default=None, help="default runs/<stage>")
-    p.add_argument("--save-interval", type=int, default=50)
-    p.add_argument("--steps-per-env", type=int, default=24)
-    p.add_argument("--no-progress", action="store_true", help="no tqdm bar (console lines only)")
+    p.add_argument("--device", help="device: cpu, cuda or cuda:N")
+    p.add_argument("--num-envs", type=int, help="num_envs: parallel environments (cpu 48, cuda 4096)")
+    p.add_argument("--iterations", type=int, help="iterations: PPO iterations (cpu 120, cuda 1500)")
+    p.add_argument("--seed", type=int, help="seed: of the env streams and the runner")
+    p.add_argument("--save-interval", type=int, help="runner.save_interval: checkpoint every N iterations")
+    p.add_argument("--steps-per-env", type=int, help="runner.num_steps_per_env: rollout length")
     p.add_argument(
         "--max-minutes",
         type=float,
-        default=None,
-        help="stop (with a checkpoint) once this much wall time has passed, even before --iterations",
-    )
-    add_actuator_model_args(p, "controller stage: ")
-    p.add_argument(
-        "--controller", type=Path, default=None, help="planner stage: frozen controller checkpoint"
-    )
-    p.add_argument("--no-curriculum", action="store_true", help="planner ablation: w/o curriculum")
-    p.add_argument(
-        "--no-turn-reward", action="store_true", help="planner ablation: w/o r_obj_turn (key reward)"
+        help="max_minutes: stop (with a checkpoint) once this much wall time has passed, even before "
+        "--iterations",
     )
     p.add_argument(
-        "--no-phase-weights", action="store_true", help="planner ablation: w/o lambda_turn, lambda_push"
-    )
-    p.add_argument("--no-smoothness", action="store_true", help="planner ablation: w/o L2C2 smoothness loss")
-    p.add_argument(
-        "--env",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="override a field of the stage's env config (ControllerEnvConfig, PlannerEnvConfig) by dotted "
-        "path, value as JSON (e.g. --env rewards.sigma_xy=0.1, --env friction_combine=average); repeatable; "
-        "saved in the run's config",
+        "--no-progress", action="store_true", help="runner.progress_bar=false (console lines only)"
     )
     p.add_argument(
         "--snapshots",
         action="store_true",
-        help="also export the policy (TorchScript + sidecar) at every checkpoint into <log-dir>/snapshots/"
-        "it_<N>/, to evaluate how tracking improved with training time",
+        help="snapshots=true: also export the policy (TorchScript + sidecar) at every checkpoint into "
+        "<log-dir>/snapshots/it_<N>/, to evaluate how tracking improved with training time",
     )
+    p.add_argument(
+        "--controller", type=Path, help="planner stage, controller: the frozen controller checkpoint"
+    )
+    p.add_argument(
+        "--preset",
+        action="append",
+        default=[],
+        choices=list(PRESETS),
+        help="a named preset (helom/train/presets.py): "
+        + "; ".join(f"{n} ({q.stage}): {q.doc}" for n, q in PRESETS.items()),
+    )
+    for name in ABLATION_FLAGS:
+        p.add_argument(f"--{name.replace('_', '-')}", action="store_true", help=f"--preset {name}")
+    p.add_argument(
+        "--set",
+        dest="sets",
+        action=_Prefixed,
+        const="",
+        metavar="PATH=VALUE",
+        help="set a field of the stage's tree by dotted path, value as JSON (a bare word is a string), e.g. "
+        "runner.save_interval=50, algorithm.learning_rate=3e-4 (= runner.ppo.learning_rate), "
+        "env.rewards.sigma_xy=0.05; repeatable; saved with the run",
+    )
+    p.add_argument(
+        "--env",
+        dest="sets",
+        action=_Prefixed,
+        const="env.",
+        metavar="FIELD=VALUE",
+        help="--set env.FIELD=VALUE (a field of ControllerEnvConfig / PlannerEnvConfig)",
+    )
+    p.add_argument("--resume", type=Path, default=None, help="checkpoint to continue exactly from")
+    p.add_argument("--log-dir", type=Path, default=None, help="default runs/<stage>")
+    add_actuator_model_args(p, "controller stage: ")
     p.add_argument(
         "--distributed",
         action="store_true",
@@ -87,71 +126,92 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "over all ranks, rank 0 alone writes --log-dir",
     )
     a = p.parse_args(argv)
+    a.sets = a.sets or []
     check_actuator_model_args(p, a)
     if a.stage != "controller" and (a.standin is not None or a.actuator_net is not None):
         p.error("--standin / --actuator-net are options of the controller stage")
+    if a.stage != "planner" and a.controller is not None:
+        p.error("--controller is an option of the planner stage")
     return a
+
+
+def train_config_from_args(a: argparse.Namespace):
+    """The stage's tree with the arguments' presets, named flags and --set / --env applied (unresolved).
+
+    Raises ValueError naming the field for a bad path, value or preset."""
+    from helom.train.config import set_fields, train_config
+
+    presets = [*a.preset, *(name for name in ABLATION_FLAGS if getattr(a, name))]
+    cfg = train_config(a.stage, presets)
+    given = {dest: getattr(a, dest) for dest in FLAGS if getattr(a, dest) is not None}
+    flags = [f"{FLAGS[dest]}={json.dumps(_plain(value))}" for dest, value in given.items()]
+    flags += [item for dest, item in SWITCHES.items() if getattr(a, dest)]
+    cfg = set_fields(cfg, flags, what="flag")
+    return set_fields(cfg, a.sets, what="--set")
+
+
+def _plain(value):
+    return str(value) if isinstance(value, Path) else value
 
 
 def main(argv: list[str] | None = None) -> None:
     a = parse_args(argv)
     try:
-        device = resolve_device(a.device)
-    except DeviceError as e:
+        cfg = train_config_from_args(a).resolved()
+        actuators = ActuatorModel.from_args(a)  # checked before the (slow) env build
+    except (ValueError, DeviceError) as e:
         sys.exit(f"error: {e}")
-    kind = "cpu" if device == "cpu" else "cuda"
-    num_envs = a.num_envs or DEFAULTS[kind][0]
-    iterations = a.iterations if a.iterations is not None else DEFAULTS[kind][1]
-    log_dir = a.log_dir or Path("runs") / a.stage
+    log_dir = a.log_dir or Path("runs") / cfg.stage
     if a.resume is not None and not a.resume.is_file():
         sys.exit(f"error: --resume {a.resume}: no such checkpoint file")
     if a.distributed:
-        return main_distributed(a, device, num_envs, iterations, log_dir)
-    if a.stage == "controller":
-        runner, env = build_controller(device, num_envs, a, log_dir)
-    else:
-        from helom.envs.planner_train import build_planner  # imported lazily: needs the controller checkpoint
+        return main_distributed(a, cfg, actuators, log_dir)
+    from helom.train.build import build
+    from helom.train.loop import save_train_config, train
 
-        runner, env = build_planner(device, num_envs, a, log_dir)
+    try:
+        runner, _ = build(cfg, log_dir, actuators)
+    except ValueError as e:
+        sys.exit(f"error: {e}")
     if a.resume is not None:
         runner.load(a.resume, resume=True)
         print(f"resumed from {a.resume} at iteration {runner.iteration}")
-    print(f"training {a.stage}: {num_envs} envs on {device}, {iterations} iterations -> {log_dir}")
-    on_chunk = snapshot_exporter(runner, log_dir / "snapshots") if a.snapshots else None
-    learn(runner, iterations, a.max_minutes, a.save_interval, on_chunk=on_chunk)
+    save_train_config(cfg, log_dir)
+    print(
+        f"training {cfg.stage}: {cfg.num_envs} envs on {cfg.device}, {cfg.iterations} iterations -> {log_dir}"
+    )
+    train(runner, cfg, log_dir)
     paths = runner.export(log_dir / "export")
     print("exported:", ", ".join(str(p) for p in paths.values()))
     print(f"training curves: {log_dir / 'training_curves.png'}")
 
 
-def main_distributed(
-    a: argparse.Namespace, device: str, num_envs: int, iterations: int, log_dir: Path
-) -> None:
+def main_distributed(a: argparse.Namespace, cfg, actuators: ActuatorModel, log_dir: Path) -> None:
     """`main` as one rank of a torchrun job (see helom/rl/distributed.py for what is synchronized)."""
     import warp as wp
 
     from helom.rl.distributed import attach, init_distributed, load_training_state, rank_seed, teardown
+    from helom.train.build import build
+    from helom.train.loop import save_train_config, train
 
     try:
-        ctx = init_distributed(device)
+        ctx = init_distributed(cfg.device)
     except RuntimeError as e:
         sys.exit(f"error: {e}")
     ok = False
     try:
-        if num_envs % ctx.world_size:
-            sys.exit(f"error: --num-envs {num_envs} is not divisible by the {ctx.world_size} ranks")
+        if cfg.num_envs % ctx.world_size:
+            sys.exit(f"error: --num-envs {cfg.num_envs} is not divisible by the {ctx.world_size} ranks")
+        device = cfg.device
         if device != "cpu":
             device = f"cuda:{ctx.local_rank}"
             wp.set_device(device)
-        local_envs = num_envs // ctx.world_size
+        local_envs = cfg.num_envs // ctx.world_size
         # Rank-dependent seed: the ranks simulate different worlds and draw different action noise.
-        ra = argparse.Namespace(**{**vars(a), "seed": rank_seed(a.seed, ctx.rank)})
-        if a.stage == "controller":
-            runner, _ = build_controller(device, local_envs, ra, log_dir)
-        else:
-            from helom.envs.planner_train import build_planner
-
-            runner, _ = build_planner(device, local_envs, ra, log_dir)
+        local = dataclasses.replace(
+            cfg, device=device, num_envs=local_envs, seed=rank_seed(cfg.seed, ctx.rank)
+        ).resolved()
+        runner, _ = build(local, log_dir, actuators)
         if a.resume is not None:
             if ctx.is_main:
                 runner.load(a.resume, resume=True)
@@ -161,11 +221,12 @@ def main_distributed(
         if ctx.is_main:
             if a.resume is not None:
                 print(f"resumed from {a.resume} at iteration {runner.iteration}")
+            save_train_config(cfg, log_dir)
             print(
-                f"training {a.stage}: {num_envs} envs on {ctx.world_size} ranks ({ctx.backend}, "
-                f"{local_envs} each), {iterations} iterations -> {log_dir}"
+                f"training {cfg.stage}: {cfg.num_envs} envs on {ctx.world_size} ranks ({ctx.backend}, "
+                f"{local_envs} each), {cfg.iterations} iterations -> {log_dir}"
             )
-        learn(runner, iterations, a.max_minutes, a.save_interval, ctx)
+        train(runner, local, log_dir, ctx)
         if ctx.is_main:
             paths = runner.export(log_dir / "export")
             print("exported:", ", ".join(str(p) for p in paths.values()))
@@ -173,80 +234,6 @@ def main_distributed(
         ok = True
     finally:
         teardown(synchronize=ok)
-
-
-def snapshot_exporter(runner, directory: Path):
-    """Callable that exports the current policy to directory/it_<N>/ with the training wall time so far."""
-    t0 = time.monotonic()
-
-    def export() -> None:
-        out = directory / f"it_{runner.iteration}"
-        runner.export(out, onnx=False)
-        info = {
-            "iteration": runner.iteration,
-            "env_steps": runner.total_env_steps,
-            "wall_s": time.monotonic() - t0,
-        }
-        (out / "snapshot.json").write_text(json.dumps(info))
-
-    return export
-
-
-def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=None, on_chunk=None) -> None:
-    """Run `iterations` PPO iterations, in chunks so that a wall-time budget ends with a checkpoint.
-
-    ctx: the DistributedContext of a multi-rank run; rank 0's clock decides the stop for all ranks.
-    on_chunk: called after every chunk (e.g. to export a policy snapshot)."""
-    if max_minutes is None and on_chunk is None:
-        runner.learn(iterations)
-        return
-    t0, done = time.monotonic(), 0
-    while done < iterations:
-        n = min(chunk, iterations - done)
-        runner.learn(n)
-        done += n
-        if on_chunk is not None:
-            on_chunk()
-        if max_minutes is None:
-            continue
-        spent = (time.monotonic() - t0) / 60
-        per_chunk = spent / (done / chunk)
-        stop = spent + per_chunk > max_minutes
-        if ctx is not None:
-            stop = ctx.agree(stop)
-        if stop:
-            print(f"stopping after {done} iterations: {spent:.1f} of {max_minutes} minutes used")
-            break
-
-
-def build_controller(device: str, num_envs: int, a: argparse.Namespace, log_dir: Path):
-    from helom.envs.controller import ControllerEnv, ControllerEnvConfig
-    from helom.rl.config import apply_overrides, controller_config
-    from helom.rl.runner import OnPolicyRunner
-
-    try:
-        actuators = ActuatorModel.from_args(a)  # checked before the (slow) env build
-    except ValueError as e:
-        sys.exit(f"error: {e}")
-    env_cfg = ControllerEnvConfig(num_envs=num_envs, device=device, seed=a.seed)
-    try:
-        env_cfg = apply_overrides(env_cfg, a.env, what="--env")
-    except ValueError as e:
-        sys.exit(f"error: {e}")
-    env = ControllerEnv(env_cfg)
-    env_record = dataclasses.asdict(env_cfg)
-    try:
-        env_record.update(actuators.attach(env.sim))
-    except ValueError as e:
-        sys.exit(f"error: {e}")
-    cfg = controller_config(
-        seed=a.seed,
-        save_interval=a.save_interval,
-        num_steps_per_env=a.steps_per_env,
-        progress_bar=not a.no_progress,
-    )
-    runner = OnPolicyRunner(env, cfg, log_dir=log_dir, env_cfg=env_record)
-    return runner, env
 
 
 if __name__ == "__main__":

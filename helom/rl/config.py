@@ -135,8 +135,9 @@ class RunnerConfig:
     """Rollout length per env and iteration."""
     max_iterations: int = 1500
     """Iterations run by `learn()` when it is called without a count."""
-    save_interval: int = 100
-    """Write a checkpoint every this many iterations (and at the end of `learn()`)."""
+    save_interval: int = 50
+    """Write a checkpoint every this many iterations (and at the end of `learn()`); scripts/train.py's
+    --max-minutes budget is checked after every this many iterations."""
     check_for_nan: bool = True
     """Raise on NaN/Inf in observations, rewards, actions and losses (one host sync per step)."""
     progress_bar: bool = True
@@ -230,19 +231,31 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
 def apply_overrides(cfg: Any, assignments: list[str], what: str = "config") -> Any:
     """A copy of dataclass `cfg` with dotted-path assignments applied, e.g. "rewards.sigma_xy=0.1".
 
-    Values are JSON (numbers, true/false, lists, quoted strings); a bare word is taken as a string.
-    Works on frozen dataclasses (copies with dataclasses.replace). Unknown fields raise ValueError
-    naming the path and the fields that exist."""
+    Values are JSON (numbers, true/false, null, lists, quoted strings); a bare word is taken as a string.
+    Each value is checked against the field's annotation (int, float, bool, str, Literal, list, tuple,
+    optional); an int is accepted for a float, a JSON list for a tuple. Works on frozen dataclasses (copies
+    with dataclasses.replace). An unknown field or a bad value raises ValueError naming the path, the
+    fields that exist or the type expected."""
     for item in assignments:
         path, sep, text = item.partition("=")
         if not sep or not path:
             raise ValueError(f"{what} override {item!r}: expected FIELD.SUBFIELD=VALUE")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        cfg = _replace_path(cfg, path.split("."), value, what, path)
+        cfg = set_path(cfg, path, parse_value(text), what)
     return cfg
+
+
+def parse_value(text: str) -> Any:
+    """The value of a FIELD=VALUE override: JSON, or the text itself (a bare word is a string)."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def set_path(cfg: Any, path: str, value: Any, what: str = "config") -> Any:
+    """A copy of dataclass `cfg` with the field at dotted `path` set to `value` (checked as in
+    `apply_overrides`)."""
+    return _replace_path(cfg, path.split("."), value, what, path)
 
 
 def _replace_path(obj: Any, keys: list[str], value: Any, what: str, full: str) -> Any:
@@ -256,12 +269,75 @@ def _replace_path(obj: Any, keys: list[str], value: Any, what: str, full: str) -
         value = _replace_path(old, keys[1:], value, what, full)
     elif dataclasses.is_dataclass(old):
         raise ValueError(f"{what} override {full!r}: {keys[0]!r} is a group; set one of its fields")
-    elif isinstance(old, float) and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    elif isinstance(old, tuple) and isinstance(value, list):  # JSON has no tuples
-        value = tuple(value)
-    elif old is not None and type(value) is not type(old):
-        raise ValueError(
-            f"{what} override {full!r}: expected {type(old).__name__} like the default {old!r}, got {value!r}"
-        )
+    else:
+        try:
+            hint = typing.get_type_hints(type(obj)).get(keys[0], typing.Any)
+        except Exception:  # annotations naming what only type checkers import: check against the default
+            hint = typing.Any
+        value = _checked(hint, value, old, f"{what} override {full!r}")
     return dataclasses.replace(obj, **{keys[0]: value})
+
+
+_BAD = object()
+
+
+def _checked(hint: Any, value: Any, old: Any, where: str) -> Any:
+    """`value` converted to `hint` (float from int, tuple from list), or ValueError naming the type."""
+    if hint is typing.Any:  # no usable annotation: the default's type decides
+        if old is None:
+            return value
+        hint = type(old)
+    out = _coerce(hint, value)
+    if out is _BAD:
+        raise ValueError(f"{where}: expected {_type_name(hint)} like the default {old!r}, got {value!r}")
+    return out
+
+
+def _coerce(tp: Any, value: Any) -> Any:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is typing.Any:
+        return value
+    if tp is type(None):
+        return None if value is None else _BAD
+    if origin in (typing.Union, types.UnionType):
+        for arg in args:
+            out = _coerce(arg, value)
+            if out is not _BAD:
+                return out
+        return _BAD
+    if origin is typing.Literal:
+        return value if value in args else _BAD
+    if tp is bool:
+        return value if isinstance(value, bool) else _BAD
+    if tp is int:
+        return value if isinstance(value, int) and not isinstance(value, bool) else _BAD
+    if tp is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return float(value) if ok else _BAD
+    if origin in (list, tuple) or tp in (list, tuple):
+        if not isinstance(value, (list, tuple)):
+            return _BAD
+        if not args:
+            items = list(value)
+        elif origin is tuple and not (len(args) == 2 and args[1] is Ellipsis):
+            if len(args) != len(value):
+                return _BAD
+            items = [_coerce(a, v) for a, v in zip(args, value, strict=True)]
+        else:
+            items = [_coerce(args[0], v) for v in value]
+        if any(v is _BAD for v in items):
+            return _BAD
+        return tuple(items) if (origin or tp) is tuple else items
+    if origin is dict or tp is dict:
+        return value if isinstance(value, dict) else _BAD
+    if isinstance(tp, type):
+        if dataclasses.is_dataclass(tp):
+            return _BAD
+        return value if isinstance(value, tp) else _BAD
+    return value  # an annotation this checker does not know (a TypeVar, a callable): taken as given
+
+
+def _type_name(tp: Any) -> str:
+    if isinstance(tp, type) and not typing.get_args(tp):
+        return tp.__name__
+    return str(tp).replace("typing.", "")

@@ -33,6 +33,7 @@ import numpy as np
 import torch
 import warp as wp
 
+from helom.sim.actuator_config import JOINT_SETS
 from helom.sim.actuator_hooks import (
     PerJoint,
     ServoActuators,
@@ -40,7 +41,6 @@ from helom.sim.actuator_hooks import (
     install_substep_hook,
     per_joint,
 )
-from helom.sim.actuator_options import JOINT_SETS
 from helom.sim.batched import BatchedSim
 from kernels.actuator_net import (
     ActuatorNetWeights,

@@ -14,13 +14,12 @@ import json
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from helom.sim.actuator_config import JOINT_SETS
+
 if TYPE_CHECKING:
     from helom.sim.actuator_net import ActuatorNetConfig
     from helom.sim.batched import BatchedSim
     from helom.sim.standin import StandInConfig
-
-JOINT_SETS = ("walking", "all")
-"""ActuatorNetConfig.joints values (helom/sim/actuator_net.py says what they mean)."""
 
 
 def add_actuator_model_args(p: argparse.ArgumentParser, scope: str = "") -> None:

@@ -39,7 +39,7 @@ for name in "${names[@]}"; do
     python scripts/device/light_checkpoint.py "$last" "$pack/model_light.pt"
     cp "${last%.pt}.json" "$pack/model.json"
   fi
-  cp "$run"/training_curves.png "$run"/train.log "$pack/" 2>/dev/null
+  cp "$run"/training_curves.png "$run"/train.log "$run"/train_config.json "$pack/" 2>/dev/null  # train_config.json: the resolved tree
   # one ledger line for this call (appended locally to the committed run's ledger.jsonl)
   python scripts/device/ledger.py "$run" --since-line "$(cat "$run/.since_line")" --wall "$wall" \
     --args "$(cat "$run/.args")" --out "$pack/ledger_entry.json" >/dev/null || echo "$name: no ledger entry"

@@ -1,4 +1,4 @@
-"""PlannerEnv (helom/envs/planner/) and build_planner (helom/envs/planner_train.py) on Warp's CPU device.
+"""PlannerEnv (helom/envs/planner/) on Warp's CPU device (build_planner: tests/train/).
 
 The frozen controller is a small random network exported exactly as `OnPolicyRunner.export` does
 (TorchScript + sidecar with the Controller task's export_info), so the loading path is the real one.
@@ -6,7 +6,6 @@ The frozen controller is a small random network exported exactly as `OnPolicyRun
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -29,14 +28,8 @@ from helom.envs.planner import (
     FrozenPolicy,
     PlannerEnv,
     PlannerEnvConfig,
-    trained_friction_combine,
 )
-from helom.envs.planner_train import (
-    build_planner,
-    load_frozen_policy,
-    planner_env_config,
-    planner_runner_config,
-)
+from helom.envs.planner_train import load_frozen_policy
 from helom.model.scene import SceneConfig
 from helom.objects import BOX, ObjectParams, ObjectRanges, object_batch_arrays
 from helom.rl.config import controller_config
@@ -379,74 +372,8 @@ def test_controller_mismatch_is_rejected(controller_dir):
         PlannerEnv(PlannerEnvConfig(num_envs=1), other)
 
 
-def test_ablation_switches_map_to_configs():
-    base = planner_env_config(4, "cpu", 0)
-    assert base.use_curriculum and base.rewards.use_turn_reward and base.rewards.use_phase_weights
-    cfg = planner_env_config(4, "cpu", 0, no_curriculum=True, no_turn_reward=True, no_phase_weights=True)
-    assert not cfg.use_curriculum and not cfg.rewards.use_turn_reward and not cfg.rewards.use_phase_weights
-    assert cfg.rewards.weights()[COL["r_obj_turn"]] == 0.0 and base.rewards.weights()[COL["r_obj_turn"]] > 0
-    run = planner_runner_config(1)
-    assert run.l2c2.enabled and [c.name for c in run.model.critics] == [g for g, _ in REWARD_GROUPS]
-    assert not planner_runner_config(1, no_smoothness=True).l2c2.enabled
-    assert ObjectRanges() == base.objects  # the paper's object table
-
-
-def _args(controller: Path, **flags) -> argparse.Namespace:
-    base = {
-        "controller": controller,
-        "no_curriculum": False,
-        "no_turn_reward": False,
-        "no_phase_weights": False,
-        "no_smoothness": False,
-        "seed": 0,
-        "save_interval": 1,
-        "steps_per_env": 4,
-        "no_progress": True,
-    }
-    base.update(flags)
-    return argparse.Namespace(**base)
-
-
-def test_build_planner_trains_and_exports(controller_dir, tmp_path):
-    runner, env = build_planner("cpu", 2, _args(controller_dir), tmp_path / "helom")
-    assert runner.cfg.l2c2.enabled and env.cfg.use_curriculum
-    metrics = runner.learn(1)
-    rec = metrics[-1]
-    assert "Loss/L_smooth" in rec and all(f"Train/mean_reward_{g}" in rec for g, _ in REWARD_GROUPS)
-    assert all(v is None or math.isfinite(v) for v in rec.values())
-    paths = runner.export(tmp_path / "helom" / "export")
-    planner = load_frozen_policy(tmp_path / "helom")  # run folder -> export/policy.pt
-    from_ckpt = load_frozen_policy(tmp_path / "helom" / "model_1.pt")
-    assert planner.obs_dim == from_ckpt.obs_dim == 81 and planner.num_actions == 9
-    assert paths["sidecar"].is_file() and planner.info["env"]["obs_layout"][-1] == ["controller_obs", 69]
-    x = torch.randn(3, 81)
-    torch.testing.assert_close(
-        planner.module(x, x[:, None]), from_ckpt.module(x, x[:, None]), atol=1e-5, rtol=1e-5
-    )
-
-
-def test_build_planner_env_overrides(controller_dir, tmp_path):
-    runner, env = build_planner("cpu", 2, _args(controller_dir, env=["friction_combine=average"]), None)
-    assert env.cfg.friction_combine == "average" and env.friction_average == 1
-    runner.export(tmp_path / "export")
-    planner = load_frozen_policy(tmp_path / "export" / "policy.pt")
-    assert trained_friction_combine(planner) == "average"  # evaluations follow the training physics
-    assert trained_friction_combine(load_frozen_policy(controller_dir)) == "max"  # no record: MuJoCo's
-
-
-def test_build_planner_ablations(controller_dir, tmp_path):
-    args = _args(
-        controller_dir, no_curriculum=True, no_turn_reward=True, no_phase_weights=True, no_smoothness=True
-    )
-    runner, env = build_planner("cpu", 2, args, None)
-    assert runner.cfg.experiment_name == "planner_no_curriculum_no_turn_reward_no_phase_weights_no_smoothness"
-    assert not runner.cfg.l2c2.enabled
-    assert not env.reward.cfg.use_turn_reward and not env.reward.cfg.use_phase_weights
-    assert (env.curriculum.level.numpy() == env.curriculum.cfg.nlevel - 1).all()
-    rec = runner.learn(1)[-1]
-    assert "Loss/L_smooth" not in rec
-    assert (env.reward.terms_torch[:, COL["r_obj_turn"]] == 0).all()
-    assert (env.curriculum.level.numpy() == env.curriculum.cfg.nlevel - 1).all()  # no curriculum updates
+def test_default_objects_are_the_papers_table():
+    assert ObjectRanges() == PlannerEnvConfig().objects
 
 
 def test_state_dict_roundtrip_is_exact(env):

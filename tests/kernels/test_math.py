@@ -10,7 +10,6 @@ from kernels.math import (
     quat_rotate,
     quat_rotate_inv,
     quat_yaw,
-    rotate_yaw_inv,
     wrap_to_pi,
 )
 
@@ -26,7 +25,6 @@ def _eval_math(
     yaw_out: wp.array[float],
     grav_out: wp.array[wp.vec3],
     wrap_out: wp.array[float],
-    yaw_frame_out: wp.array[wp.vec3],
     free_quat_out: wp.array[wp.quat],
 ):
     i = wp.tid()
@@ -37,7 +35,6 @@ def _eval_math(
     yaw_out[i] = quat_yaw(q)
     grav_out[i] = projected_gravity(q)
     wrap_out[i] = wrap_to_pi(angle_in[i])
-    yaw_frame_out[i] = rotate_yaw_inv(angle_in[i], v)
     free_quat_out[i] = free_quat(qpos_in, i, 2)
 
 
@@ -53,14 +50,14 @@ def test_math_funcs_match_mujoco():
     qpos[:, 5:9] = quat * 1.7  # free-joint quaternion at adr 2 + 3, deliberately not unit
 
     f = lambda a, t: wp.array(a.astype(np.float32), dtype=t)  # noqa: E731
-    outs = [wp.zeros(n, dtype=t) for t in (wp.vec3, wp.vec3, float, wp.vec3, float, wp.vec3, wp.quat)]
+    outs = [wp.zeros(n, dtype=t) for t in (wp.vec3, wp.vec3, float, wp.vec3, float, wp.quat)]
     wp.launch(
         _eval_math,
         dim=n,
         inputs=[f(quat, wp.quat), f(vec, wp.vec3), f(angle, float), f(qpos, float)],
         outputs=outs,
     )
-    rot, rot_inv, yaw, grav, wrap, yaw_frame, fq = (o.numpy() for o in outs)
+    rot, rot_inv, yaw, grav, wrap, fq = (o.numpy() for o in outs)
 
     for i in range(n):
         ref = np.zeros(3)
@@ -76,10 +73,6 @@ def test_math_funcs_match_mujoco():
         mujoco.mju_quat2Mat(mat, quat[i])
         mat = mat.reshape(3, 3)
         np.testing.assert_allclose(yaw[i], np.arctan2(mat[1, 0], mat[0, 0]), atol=1e-5)
-        c, s = np.cos(angle[i]), np.sin(angle[i])
-        np.testing.assert_allclose(
-            yaw_frame[i], np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ vec[i], atol=1e-5
-        )
     np.testing.assert_allclose(fq, quat, atol=1e-6)
     wrapped = (angle + np.pi) % (2 * np.pi) - np.pi
     assert np.all(wrap >= -np.pi - 1e-6) and np.all(wrap < np.pi + 1e-6)
@@ -91,7 +84,7 @@ def test_yaw_of_pure_yaw_quat_and_upright_gravity():
     yaws = np.linspace(-3.0, 3.0, 7)
     quat = np.stack([np.cos(yaws / 2), 0 * yaws, 0 * yaws, np.sin(yaws / 2)], axis=1).astype(np.float32)
     n = len(yaws)
-    outs = [wp.zeros(n, dtype=t) for t in (wp.vec3, wp.vec3, float, wp.vec3, float, wp.vec3, wp.quat)]
+    outs = [wp.zeros(n, dtype=t) for t in (wp.vec3, wp.vec3, float, wp.vec3, float, wp.quat)]
     qpos = np.zeros((n, 10), np.float32)
     qpos[:, 5] = 1.0
     wp.launch(

@@ -1,0 +1,91 @@
+"""Named presets: a few dotted-path assignments under one name, e.g. the ablations of the paper's Table I.
+
+    scripts/train.py --stage planner --preset no_curriculum --preset no_smoothness ...
+
+A preset is data (PATH=VALUE assignments on the stage's tree, helom/train/config.py), so the field it
+switches has one default and the preset is the only other place that names it. scripts/train.py's old
+ablation flags (--no-curriculum, ...) are aliases of these presets. Each applied preset appends
+`_<name>` to runner.experiment_name: 'planner_no_curriculum_no_smoothness' names the run as the
+figures expect (helom/figures/checkpoints.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from helom.train.config import TrainConfig
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One named set of assignments."""
+
+    name: str
+    """What --preset takes (and the suffix of runner.experiment_name)."""
+    stage: str
+    """The stage whose tree the assignments address."""
+    sets: tuple[str, ...]
+    """PATH=VALUE assignments, as `set_fields` takes them."""
+    doc: str
+    """What the preset changes, for --help and readers."""
+
+
+PRESETS: dict[str, Preset] = {
+    p.name: p
+    for p in (
+        Preset(
+            "no_curriculum",
+            "planner",
+            ("env.use_curriculum=false",),
+            "Table I 'w/o curriculum': object targets drawn from the full range from the start",
+        ),
+        Preset(
+            "no_turn_reward",
+            "planner",
+            ("env.rewards.use_turn_reward=false",),
+            "Table I 'w/o Key reward': no r_obj_turn",
+        ),
+        Preset(
+            "no_phase_weights",
+            "planner",
+            ("env.rewards.use_phase_weights=false",),
+            "Table I 'w/o phase weights': lambda_turn = lambda_push = 1",
+        ),
+        Preset(
+            "no_smoothness",
+            "planner",
+            ("runner.l2c2.enabled=false",),
+            "Table I 'w/o smoothness': no L2C2 loss L_smooth",
+        ),
+    )
+}
+"""Every preset, in the order their names join runner.experiment_name."""
+
+
+def presets_for(stage: str) -> list[str]:
+    """Names of the presets of `stage`."""
+    return [name for name, p in PRESETS.items() if p.stage == stage]
+
+
+def apply_presets(cfg: TrainConfig, names: list[str] | tuple[str, ...]) -> TrainConfig:
+    """A copy of `cfg` with the named presets applied, in PRESETS order (so the experiment name does not
+    depend on the order they were given in); a name given twice counts once. Raises ValueError for an
+    unknown preset or one of another stage, listing those of `cfg`'s stage."""
+    from helom.train.config import set_fields
+
+    for name in names:
+        p = PRESETS.get(name)
+        if p is None or p.stage != cfg.stage:
+            why = "unknown" if p is None else f"a preset of the {p.stage} stage"
+            raise ValueError(
+                f"--preset {name!r}: {why}; the {cfg.stage} stage has {presets_for(cfg.stage) or 'none'}"
+            )
+    for name in PRESETS:
+        if name in names and name not in cfg.presets:
+            cfg = set_fields(cfg, list(PRESETS[name].sets), what=f"--preset {name}")
+            runner = dataclasses.replace(cfg.runner, experiment_name=f"{cfg.runner.experiment_name}_{name}")
+            cfg = dataclasses.replace(cfg, runner=runner, presets=[*cfg.presets, name])
+    return cfg
