@@ -4,4 +4,8 @@ Controller tracking (paper Table II, issue 12): `rows` (what is commanded and wh
 `stats` (errors, bins, the result rows), `tracking` (the mujoco_warp env, every row in one batched
 pass), `deployed` (the same rows through `helom.deploy` in plain MuJoCo), `report` (one call for either
 back end, the printed table, the error-vs-command figure).
+
+Planner pushing (paper Table I, Figs. 3-5, issue 14): `push_scenarios` (scripted worlds), `push_rollout`
+(the one rollout loop, recorded on the device; Table I's first episodes and the figures' traces),
+`push` (Table I, the disturbance test, out-of-distribution objects), `push_report` (console output).
 """

@@ -6,7 +6,6 @@ import hashlib
 import json
 import os
 import subprocess
-import sys
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -122,16 +121,6 @@ class Context:
         }
 
 
-def scripts_module(name: str):
-    """`scripts.<name>` (the evaluation scripts' functions are reused, not copied); the repository root
-    goes on sys.path first, as the scripts themselves do, so this works from any working directory."""
-    import importlib
-
-    if str(REPO_ROOT) not in sys.path:
-        sys.path.insert(0, str(REPO_ROOT))
-    return importlib.import_module(f"scripts.{name}")
-
-
 def rel(p: str | Path) -> str:
     """`p` relative to the repository root when inside it (paths in sidecars stay machine-neutral)."""
     p = Path(p).resolve()
@@ -217,13 +206,9 @@ def progress(it: Iterable, total: int | None, desc: str, enabled: bool) -> Itera
     if not enabled:
         yield from it
         return
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        yield from it
-        return
-    # disable=None: a bar on terminals only, not thousands of \r updates in a log file
-    yield from tqdm(it, total=total, desc=desc, file=sys.stderr, leave=False, mininterval=1.0, disable=None)
+    from helom.eval.push_rollout import console_progress
+
+    yield from console_progress(it, total, desc)
 
 
 def pyplot():

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from helom.eval.push import NoIrregularObjects, irregular_folders
 from helom.figures.checkpoints import planner_file, push_policies
-from helom.figures.common import Context, Skip, pyplot, save_figure, scripts_module, write_json
+from helom.figures.common import Context, Skip, pyplot, save_figure, write_json
 from helom.figures.plots import outcome_text
 from helom.figures.push import IRREGULAR_SHAPE, fig4_scenarios, make_env, run_push
 
@@ -16,11 +17,9 @@ NAME = "fig4_scenarios"
 
 
 def _irregular_folder() -> tuple[Path | None, str | None]:
-    eval_push = scripts_module("eval_push")
-
     try:
-        return eval_push.irregular_folders()[0], None
-    except SystemExit as e:  # eval_push reports a missing cache this way
+        return irregular_folders()[0], None
+    except NoIrregularObjects as e:
         return None, str(e)
 
 

@@ -1,5 +1,5 @@
 """Fig. 5-like: the disturbance test. The object is shifted sideways and turned once mid-push
-(`scripts/eval_push.py` DISTURB, `PlannerEnv.disturb_midway`); (A) the path up to the disturbance
+(`helom.eval.push.DISTURB`, `PlannerEnv.disturb_midway`); (A) the path up to the disturbance
 and the jump, (B) the replanned path after it, the distance / yaw error over time with the
 disturbance marked, and snapshots right before, right after and later."""
 
@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from helom.eval.push import DISTURB
 from helom.figures.checkpoints import planner_file, push_policies
-from helom.figures.common import Context, pyplot, save_figure, scripts_module, write_json
+from helom.figures.common import Context, pyplot, save_figure, write_json
 from helom.figures.plots import draw_errors, draw_snapshots, draw_topview, outcome_text, outline
 from helom.figures.push import FIG5_SCENARIO, make_env, run_push
 
@@ -16,17 +17,14 @@ NAME = "fig5_disturbance"
 
 
 def make(ctx: Context) -> dict:
-    from helom.figures.marks import render_snapshots
-
-    eval_push = scripts_module("eval_push")
-
     from helom.envs.planner import trained_friction_combine
+    from helom.figures.marks import render_snapshots
 
     planner, label, controller = push_policies(ctx)
     env = make_env(controller, 1, ctx.device, ctx.seed, friction_combine=trained_friction_combine(planner))
     steps = int(round(ctx.sizes.push_seconds / env.dt))
     # the disturbance must fall inside the figure's budget: at the latest a third into it
-    disturb = {**eval_push.DISTURB, "latest_step": min(eval_push.DISTURB["latest_step"], max(steps // 3, 1))}
+    disturb = {**DISTURB, "latest_step": min(DISTURB["latest_step"], max(steps // 3, 1))}
     rec = run_push(
         env,
         planner,

@@ -1,6 +1,6 @@
 """Table I: success rate and average completion time of HeLoM and its four ablations.
 
-Each method with a checkpoint runs through `scripts/eval_push.py`'s `run_episodes` (same episodes for
+Each method with a checkpoint runs through `helom.eval.push.evaluate_episodes` (same episodes for
 every method: same seed and world layout, no curriculum, the 25 s limit, success d < 0.05 m and
 yaw error < 5 deg). A method without a checkpoint gets "not trained" in its cells and the JSON says
 which file was missing; no number is ever filled in for it.
@@ -8,12 +8,12 @@ which file was missing; no number is ever filled in for it.
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
+from helom.eval.push import TABLE_I, evaluate_episodes
 from helom.figures.checkpoints import RANDOM, find_planner, planner_path
-from helom.figures.common import Context, rel, scripts_module, write_json, write_text
+from helom.figures.common import Context, rel, write_json, write_text
 from helom.figures.tables import latex_table, markdown_table
 
 NAME = "table1"
@@ -45,15 +45,12 @@ def _trained_iterations(policy: Path) -> int | None:
 
 
 def make(ctx: Context) -> dict:
-    eval_push = scripts_module("eval_push")
-
     episodes = ctx.sizes.table1_episodes
     seconds = ctx.sizes.table1_seconds
     rows: dict[str, dict] = {}
     checkpoints: dict = {"controller": ctx.controller}
     controller = None
-    a = argparse.Namespace(seed=ctx.seed, num_envs=None, episode_seconds=seconds)
-    for key, (method, paper_sr, paper_t) in eval_push.TABLE_I.items():
+    for key, (method, paper_sr, paper_t) in TABLE_I.items():
         path, reason = _checkpoint_for(ctx, key)
         row = {"method": method, "paper_success_rate": paper_sr, "paper_avg_time_s": paper_t}
         if path is None:
@@ -66,7 +63,15 @@ def make(ctx: Context) -> dict:
             controller = load_frozen_policy(ctx.controller, ctx.device)
         checkpoints[f"planner_{key}"] = path
         planner = load_frozen_policy(path, ctx.device)
-        res = eval_push.run_episodes(planner, controller, episodes, a, ctx.device, label=method)
+        res = evaluate_episodes(
+            planner,
+            controller,
+            episodes,
+            device=ctx.device,
+            seed=ctx.seed,
+            episode_seconds=seconds,
+            label=method,
+        )
         rows[key] = {
             **row,
             "status": "measured",

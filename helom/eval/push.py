@@ -1,0 +1,336 @@
+"""Planner evaluation as in the paper's Table I, and its robustness tests (Fig. 5, out-of-distribution).
+
+Each method runs `episodes` randomized episodes under the training distributions (paper IV-A): the
+object table, ground friction U(0.3, 1.0), robot and object poses as in training, targets from the
+full curriculum range (no curriculum), Table IV randomization of the robot. An episode succeeds when
+the object is within 0.05 m and 5 deg of the target before 25 s; the average completion time is over
+the successful episodes. Every method sees the same episodes (same seed, same world layout): the
+episodes run in batches of `num_envs` worlds, each batch a fresh reset of the same env, and only each
+world's first episode counts (`push_rollout.first_episodes`).
+
+Robustness (HeLoM policy only): `DISTURB` (the object is pushed sideways, perpendicular to its path
+to the target, by U(0.2, 0.4) m and turned by +-U(20, 45) deg once, when it has covered 40 % of its
+start distance or at 8 s, whichever comes first: the human disturbance of Fig. 5 as a scripted test),
+`OOD_RANGES` (heavy and large objects) and the cached irregular objects (`irregular_folders`).
+
+`evaluate_episodes` is one method on one distribution; `evaluate` is the whole Table I run of
+scripts/eval_push.py (methods, disturbance, OOD), saving after every method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import torch
+
+from helom import ASSETS
+from helom.eval.push_report import print_method, print_table
+from helom.eval.push_rollout import FirstEpisodes, first_episodes, rollout
+from helom.objects import ObjectRanges
+
+TABLE_I = {  # key: (row name, paper success rate %, paper average time s)
+    "no_curriculum": ("HeLoM w/o curriculum", 49.3, 21.4),
+    "no_turn_reward": ("HeLoM w/o Key reward", 63.7, 18.31),
+    "no_phase_weights": ("HeLoM w/o lambda_turn & lambda_push", 76.5, 16.9),
+    "no_smoothness": ("HeLoM w/o smoothness loss", 89.6, 17.2),
+    "helom": ("HeLoM", 95.6, 12.5),
+}
+"""Paper Table I (1000 simulated episodes). Its text gives 20 % for w/o curriculum, the table 49.3 %."""
+ABLATIONS = tuple(k for k in TABLE_I if k != "helom")
+
+OOD_RANGES = {
+    "heavy": ObjectRanges(mass=(15.0, 25.0)),
+    "large": ObjectRanges(length=(0.5, 0.7), width=(0.5, 0.6), height=(0.6, 0.75)),
+}
+"""Out-of-distribution object ranges (training: mass U(5, 15) kg; length 0.3-0.5, width 0.25-0.5,
+height 0.45-0.6 m)."""
+DISTURB = {"fraction": 0.6, "latest_step": 400, "shift": (0.2, 0.4), "turn_deg": (20.0, 45.0)}
+"""The Fig. 5 disturbance (`PlannerEnv.disturb_midway`): once, when the object's distance to the
+target is down to `fraction` of its start distance or at `latest_step`; shift (m) and turn (deg)."""
+OOD_KINDS = ("heavy", "large", "irregular")
+
+
+class NoIrregularObjects(FileNotFoundError):
+    """No cached irregular object under assets/objects (scripts/make_objects.py makes them)."""
+
+
+def irregular_folders() -> list[Path]:
+    """The cached coacd objects: those of assets/objects/set_n6_seed0.json, else every cached folder."""
+    root = ASSETS / "objects"
+    index = root / "set_n6_seed0.json"
+    if index.is_file():
+        folders = [root / o["name"] for o in json.loads(index.read_text())["objects"]]
+    else:
+        folders = sorted(p.parent for p in root.glob("*/manifest.json"))
+    folders = [f for f in folders if (f / "manifest.json").is_file()]
+    if not folders:
+        raise NoIrregularObjects(
+            f"--ood irregular: no cached objects under {root} (run scripts/make_objects.py)"
+        )
+    return folders
+
+
+def ablation_paths(items: Sequence[str]) -> dict[str, Path]:
+    """KEY=PATH (or PATH whose folder names hold one key) -> {key: path}; ValueError on a bad item."""
+    out: dict[str, Path] = {}
+    keys = list(ABLATIONS)
+    for item in items:
+        if "=" in item:
+            key, path = item.split("=", 1)
+        else:
+            found = [k for k in keys if any(k in part for part in Path(item).absolute().parts)]
+            if len(found) != 1:
+                raise ValueError(f"--ablation-dirs {item}: name no key of {keys}; write KEY=PATH")
+            key, path = found[0], item
+        if key not in keys:
+            raise ValueError(f"--ablation-dirs {item}: unknown key {key!r}, expected one of {keys}")
+        out[key] = Path(path)
+    return out
+
+
+def make_env(
+    controller,
+    num_envs: int,
+    device: str,
+    seed: int,
+    episode_seconds: float,
+    friction_combine: str,
+    objects: ObjectRanges | None = None,
+    irregular: Path | None = None,
+):
+    """The Table I env: training distributions, no curriculum, episodes end at the first success."""
+    from helom.envs.planner import PlannerEnv, PlannerEnvConfig
+    from kernels.planner_rewards import PlannerTerminationConfig
+
+    cfg = PlannerEnvConfig(
+        num_envs=num_envs,
+        device=device,
+        seed=seed,
+        use_curriculum=False,
+        end_on_success=True,
+        log_stats=False,
+        objects=objects or ObjectRanges(),
+        irregular_object=None if irregular is None else str(irregular),
+        termination=PlannerTerminationConfig(episode_length_s=episode_seconds),
+        friction_combine=friction_combine,
+    )
+    return PlannerEnv(cfg, controller)
+
+
+def _cat(parts: list[FirstEpisodes]) -> FirstEpisodes:
+    return FirstEpisodes(
+        **{f.name: torch.cat([getattr(p, f.name) for p in parts]) for f in dataclasses.fields(FirstEpisodes)}
+    )
+
+
+def _group(ep: FirstEpisodes, mask: torch.Tensor) -> dict:
+    from helom.envs.planner import OUTCOME_SUCCESS
+
+    ok = (ep.outcome == OUTCOME_SUCCESS) & mask
+    n = int(mask.sum())
+    return {
+        "episodes": n,
+        "success_rate": 100.0 * int(ok.sum()) / n if n else None,
+        "avg_time_s": float(ep.time[ok].mean()) if bool(ok.any()) else None,
+        "final_distance_m_median": float(ep.final_distance[mask].median()) if n else None,
+    }
+
+
+def _terciles(ep: FirstEpisodes, values: torch.Tensor, scale: float = 1.0) -> list[dict]:
+    """Episodes split at the 1/3 and 2/3 quantiles of `values` (the same episodes for every method)."""
+    q = torch.quantile(values.double(), torch.tensor([0.0, 1 / 3, 2 / 3, 1.0], dtype=torch.float64))
+    out = []
+    for j in range(3):
+        lo, hi = float(q[j]), float(q[j + 1])
+        mask = (values >= lo) & ((values < hi) if j < 2 else (values <= hi))
+        out.append({"range": [lo * scale, hi * scale], **_group(ep, mask)})
+    return out
+
+
+def per_object(ep: FirstEpisodes, primitive: bool) -> dict:
+    """Success by object shape, mass, surface friction, start distance and start |yaw error| (which
+    objects and targets fail: issue 14)."""
+    from helom.objects import BOX, CYLINDER
+
+    params = ep.object_params
+    if primitive:
+        shapes = {"box": ep.object_type == BOX, "cylinder": ep.object_type == CYLINDER}
+    else:
+        shapes = {"irregular": torch.ones_like(ep.outcome, dtype=torch.bool)}
+    return {
+        "shape": {k: _group(ep, m) for k, m in shapes.items() if bool(m.any())},
+        "mass_kg": _terciles(ep, params[:, 3]),
+        "friction": _terciles(ep, params[:, -1]),
+        "start_distance_m": _terciles(ep, ep.start_distance),
+        "start_yaw_error_deg": _terciles(ep, ep.start_yaw_error, scale=180.0 / math.pi),
+    }
+
+
+def evaluate_episodes(
+    planner,
+    controller,
+    episodes: int,
+    *,
+    device: str,
+    seed: int = 2024,
+    num_envs: int | None = None,
+    episode_seconds: float = 25.0,
+    friction_combine: str | None = None,
+    objects: ObjectRanges | None = None,
+    irregular: Path | None = None,
+    disturb: bool = False,
+    label: str = "",
+    verbose: bool = True,
+) -> dict:
+    """`episodes` first episodes of fresh worlds (batches of `num_envs`, default all at once): outcome
+    counts, success rate, mean time of the successes, where the objects ended, per-object success.
+
+    friction_combine: the object-ground friction rule, default the planner's training setting."""
+    from helom.envs.planner import OUTCOME_NAMES, OUTCOME_SUCCESS, trained_friction_combine
+
+    if episodes < 1:
+        raise ValueError(f"helom/eval/push.py evaluate_episodes: episodes must be >= 1, got {episodes}")
+    n_env = min(episodes, num_envs or episodes)
+    combine = friction_combine or trained_friction_combine(planner)
+    env = make_env(controller, n_env, device, seed, episode_seconds, combine, objects, irregular)
+    parts: list[FirstEpisodes] = []
+    remaining, rnd, t0 = episodes, 0, time.perf_counter()
+    while remaining > 0:
+        n = min(n_env, remaining)
+        r = rollout(
+            env,
+            planner,
+            env.max_episode_length + 1,
+            disturb=DISTURB if disturb else None,
+            disturb_seed=seed * 1000 + rnd,
+            watch=n,
+        )
+        ep = first_episodes(r)
+        parts.append(FirstEpisodes(**{f.name: getattr(ep, f.name)[:n] for f in dataclasses.fields(ep)}))
+        remaining -= n
+        rnd += 1
+    ep = _cat(parts)
+    outcome, t = ep.outcome, ep.time
+    ok = outcome == OUTCOME_SUCCESS
+    res = {
+        "episodes": int(outcome.numel()),
+        "success_rate": 100.0 * float(ok.float().mean()),
+        "avg_time_s": float(t[ok].mean()) if bool(ok.any()) else None,
+        "outcomes": {name: int((outcome == code).sum()) for code, name in enumerate(OUTCOME_NAMES)},
+        "seconds": round(time.perf_counter() - t0, 1),
+        "friction_combine": combine,
+    }
+    d0, d1, y1 = ep.start_distance, ep.final_distance, ep.final_yaw_error
+    res["goal_error"] = {  # at the end of each episode (one control step before the reset)
+        "start_distance_m_median": float(d0.median()),
+        "final_distance_m_median": float(d1.median()),
+        "final_distance_over_start_median": float((d1 / d0.clamp_min(1e-6)).median()),
+        "final_yaw_error_deg_median": math.degrees(float(y1.median())),
+        "closer_than_start_pct": 100.0 * float((d1 < d0).float().mean()),
+    }
+    if disturb:
+        d = ep.disturbed
+        res["disturbed"] = int(d.sum())
+        res["success_rate_disturbed"] = 100.0 * float(ok[d].float().mean()) if bool(d.any()) else None
+    if int((outcome < 0).sum()):
+        res["unfinished"] = int((outcome < 0).sum())
+    res["per_object"] = per_object(ep, env.primitive)
+    if verbose:
+        print_method(label, res)
+    return res
+
+
+def evaluate(
+    policies: Mapping[str, Path],
+    controller_path: Path,
+    *,
+    episodes: int,
+    device: str,
+    seed: int = 2024,
+    num_envs: int | None = None,
+    episode_seconds: float = 25.0,
+    friction_combine: str | None = None,
+    disturb: bool = False,
+    ood: Sequence[str] = (),
+    save: Callable[[dict, bool], None] | None = None,
+) -> dict:
+    """Table I over `policies` ({TABLE_I key: policy path}, "helom" required), then the robustness
+    tests on HeLoM's planner. `save(results, complete)` runs after every method (a run cut short
+    keeps what it measured) and at the end. Returns the results (scripts/eval_push.py's JSON)."""
+    from helom.envs.planner_train import load_frozen_policy
+
+    if "helom" not in policies:
+        raise ValueError("helom/eval/push.py evaluate: policies needs the 'helom' planner")
+    unknown = sorted(set(policies) - set(TABLE_I))
+    if unknown:
+        raise ValueError(f"helom/eval/push.py evaluate: unknown methods {unknown}, expected {list(TABLE_I)}")
+    bad = sorted(set(ood) - set(OOD_KINDS))
+    if bad:
+        raise ValueError(f"helom/eval/push.py evaluate: unknown --ood kinds {bad}, expected {OOD_KINDS}")
+    save = save or (lambda results, complete: None)
+    controller = load_frozen_policy(controller_path, device)
+    results: dict = {
+        "config": {
+            "episodes": episodes,
+            "seed": seed,
+            "device": device,
+            "episode_seconds": episode_seconds,
+            "controller": str(controller_path),
+            "policies": {k: str(v) for k, v in policies.items()},
+        },
+        "table_i": {},
+    }
+    common = {
+        "device": device,
+        "seed": seed,
+        "num_envs": num_envs,
+        "episode_seconds": episode_seconds,
+        "friction_combine": friction_combine,
+    }
+    print(f"Table I: {episodes} episodes per method on {device}")
+    planners = {}
+    for key, (name, p_sr, p_t) in TABLE_I.items():
+        if key not in policies:
+            continue
+        planners[key] = load_frozen_policy(policies[key], device)
+        res = evaluate_episodes(planners[key], controller, episodes, label=name, **common)
+        results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
+        save(results, False)
+
+    helom = planners["helom"]
+    if disturb:
+        print("Robustness: mid-push disturbance (Fig. 5)")
+        res = evaluate_episodes(helom, controller, episodes, disturb=True, label="HeLoM, disturbed", **common)
+        results["disturb"] = {**res, "disturbance": DISTURB}
+        save(results, False)
+    if ood:
+        print("Robustness: out-of-distribution objects")
+        results["ood"] = {}
+    for kind in ood:
+        if kind != "irregular":
+            r = OOD_RANGES[kind]
+            res = evaluate_episodes(helom, controller, episodes, objects=r, label=f"HeLoM, {kind}", **common)
+            results["ood"][kind] = {**res, "ranges": dataclasses.asdict(r)}
+            save(results, False)
+            continue
+        folders = irregular_folders()
+        per = [episodes // len(folders) + (i < episodes % len(folders)) for i in range(len(folders))]
+        parts = {}
+        for folder, k in zip(folders, per, strict=True):
+            if k > 0:
+                parts[folder.name] = evaluate_episodes(
+                    helom, controller, k, irregular=folder, label=f"HeLoM, irregular {folder.name}", **common
+                )
+        total = sum(p["episodes"] for p in parts.values())
+        succ = sum(p["success_rate"] * p["episodes"] for p in parts.values()) / max(total, 1)
+        results["ood"]["irregular"] = {"episodes": total, "success_rate": succ, "objects": parts}
+
+    print()
+    print_table(results)
+    save(results, True)
+    return results

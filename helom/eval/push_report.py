@@ -1,0 +1,33 @@
+"""Console output of the push evaluation: one line pair per method, then Table I beside the paper's."""
+
+from __future__ import annotations
+
+
+def _time(t: float | None) -> str:
+    return "-" if t is None else format(t, ".2f")
+
+
+def print_method(label: str, res: dict) -> None:
+    """Success, time, outcomes and where the objects ended for one method (`evaluate_episodes`)."""
+    ge = res["goal_error"]
+    print(
+        f"  {label:40s} success {res['success_rate']:5.1f} %  avg time {_time(res['avg_time_s'])} s  "
+        f"{res['outcomes']}  ({res['seconds']} s)\n  {'':40s} median distance to target "
+        f"{ge['start_distance_m_median']:.2f} -> {ge['final_distance_m_median']:.2f} m, "
+        f"|yaw error| at the end {ge['final_yaw_error_deg_median']:.0f} deg",
+        flush=True,
+    )
+
+
+def print_table(results: dict) -> None:
+    """Table I (ours beside the paper's), then the disturbance and OOD success rates."""
+    print(f"{'Method':40s} {'Success (%)':>11s} {'paper':>6s} {'Avg time (s)':>13s} {'paper':>6s}")
+    for row in results["table_i"].values():
+        print(
+            f"{row['method']:40s} {row['success_rate']:11.1f} {row['paper_success_rate']:6.1f} "
+            f"{_time(row['avg_time_s']):>13s} {row['paper_avg_time_s']:6.2f}"
+        )
+    if "disturb" in results:
+        print(f"{'HeLoM, disturbed mid-push':40s} {results['disturb']['success_rate']:11.1f}")
+    for kind, row in results.get("ood", {}).items():
+        print(f"{'HeLoM, OOD ' + kind:40s} {row['success_rate']:11.1f}")

@@ -1,0 +1,161 @@
+"""helom.eval.push_rollout: the planner rollout loop records what Table I and the figures read.
+
+Two worlds on the CPU, a few control steps: world 0 starts with its object on the target (it succeeds
+on the first step), world 1 has a target 1 m away (it times out / runs out of budget)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from helom import REPO_ROOT
+from helom.eval import push_rollout
+from helom.eval.push_rollout import Rollout, first_episodes, rollout, run_push, trace_end
+from helom.eval.push_scenarios import Scenario, setup_scenarios
+
+CONTROLLER = REPO_ROOT / "assets/checkpoints/controller/policy.pt"
+PLANNER = REPO_ROOT / "assets/checkpoints/planner/policy.pt"
+SCENARIOS = [Scenario("on_target", "on target", target=(0.0, 0.0, 0.0)), Scenario("far", "far")]
+BAND = (0.05, math.radians(5.0))  # the success band: kernels/planner_rewards.py defaults
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
+
+
+@pytest.fixture(scope="module")
+def policies():
+    from helom.envs.planner_train import load_frozen_policy
+
+    return load_frozen_policy(PLANNER, "cpu"), load_frozen_policy(CONTROLLER, "cpu")
+
+
+@pytest.fixture
+def host_copies(monkeypatch):
+    calls = []
+    orig = push_rollout._to_host
+
+    def counted(tensors):
+        calls.append(sorted(tensors))
+        return orig(tensors)
+
+    monkeypatch.setattr(push_rollout, "_to_host", counted)
+    return calls
+
+
+def test_trace_end_cases():
+    done = np.zeros(10, bool)
+    reached = np.zeros(10, bool)
+    assert trace_end(done, reached, 3) == (10, -1, -1)  # the budget ran out
+    reached[2:] = True
+    assert trace_end(done, reached, 3) == (6, 2, -1)  # steps 0..5: success at 2, held 3 more
+    done[4] = True
+    assert trace_end(done, reached, 3) == (4, 2, 4)  # ended inside the hold: its reset state left out
+    done[4], done[5] = False, True
+    assert trace_end(done, reached, 3) == (5, 2, 5)  # the end comes first on the step the hold is over
+    done[5], done[6] = False, True
+    assert trace_end(done, reached, 3) == (6, 2, 6)  # held, then ended: the end is not reached
+    assert trace_end(done, np.zeros(10, bool), 3) == (6, -1, 6)
+
+
+def test_first_episodes_picks_each_worlds_first_end():
+    s, n = 4, 3
+    done = torch.zeros((s, n), dtype=torch.bool)
+    done[1, 0] = done[3, 0] = done[2, 1] = True  # world 2 never ends
+    ramp = torch.arange(s * n, dtype=torch.float32).reshape(s, n)
+    r = Rollout(
+        dt=0.02,
+        done=done,
+        outcome=(ramp % 4).to(torch.int32),
+        end_time=ramp,
+        reached=torch.zeros((s, n), dtype=torch.bool),
+        disturbed=ramp > 5,
+        distance=ramp + 100,
+        yaw_error=ramp + 200,
+        object_type=torch.zeros(n, dtype=torch.int32),
+        object_params=torch.zeros((n, 18)),
+        object_size=torch.zeros((n, 3)),
+        target=torch.zeros((n, 3)),
+    )
+    ep = first_episodes(r)
+    assert ep.outcome.tolist() == [int(ramp[1, 0]) % 4, int(ramp[2, 1]) % 4, -1]
+    assert ep.time[:2].tolist() == [ramp[1, 0], ramp[2, 1]] and math.isnan(ep.time[2])
+    assert ep.final_distance.tolist() == [ramp[1, 0] + 100, ramp[2, 1] + 100, ramp[0, 2] + 100]
+    assert ep.final_yaw_error.tolist() == [ramp[1, 0] + 200, ramp[2, 1] + 200, 0.0]
+    assert ep.start_distance.tolist() == (ramp[0] + 100).tolist()
+    assert ep.disturbed.tolist() == [False, True, False]
+
+
+def test_table_episodes_success_and_time_match_the_record(policies, host_copies):
+    from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
+    from helom.eval.push import make_env
+
+    planner, controller = policies
+    env = make_env(controller, 2, "cpu", 3, episode_seconds=0.2, friction_combine="max")
+    r = rollout(env, planner, env.max_episode_length + 1, setup=lambda e: setup_scenarios(e, SCENARIOS))
+    assert len(host_copies) == 1  # one copy to the host for the whole batch
+    ep = first_episodes(r)
+    first_end = r.done.to(torch.int8).argmax(0)
+    assert bool(r.done.any(0).all())
+    assert ep.outcome.tolist() == [OUTCOME_SUCCESS, OUTCOME_TIMEOUT]
+    assert first_end.tolist() == [0, env.max_episode_length - 1]
+    assert ep.time[0].item() == pytest.approx((first_end[0].item() + 1) * env.dt)  # the first success
+    assert ep.time[1].item() == -1.0  # no success time for a failed episode
+    assert ep.start_distance[0] < BAND[0] and ep.start_distance[1] > 0.9
+    # a time-out ends outside the band; its final distance is the row it ended on
+    assert ep.final_distance[1] == r.distance[first_end[1], 1] and ep.final_distance[1] > BAND[0]
+    assert not bool(r.reached[:, 1].any())
+
+
+def test_traces_hold_after_success_and_match_the_distances(policies, host_copies):
+    from helom.eval.push_scenarios import make_env
+
+    planner, controller = policies
+    env = make_env(controller, 2, "cpu", 3)
+    hold_s, seconds = 0.1, 0.3
+    recs = run_push(env, planner, SCENARIOS, seconds, hold_after_success=hold_s, progress_bar=False)
+    assert len(host_copies) == 1
+    hold, steps = round(hold_s / env.dt), round(seconds / env.dt)
+    on, far = recs
+    assert on.success_step == 1 and on.end == "success"
+    assert on.qpos.shape[0] == on.success_step + hold + 1  # the start, the success step, the hold
+    assert far.success_step == -1 and far.end == "budget" and far.qpos.shape[0] == steps + 1
+    for w, rec in enumerate(recs):
+        # the recorded states agree with the env's success flag (evaluated after each step: rows 1..)
+        inside = (rec.distance[1:] < BAND[0]) & (rec.yaw_error[1:] < BAND[1])
+        assert (int(np.argmax(inside)) + 1 if inside.any() else -1) == rec.success_step
+        assert rec.contact.shape == (rec.qpos.shape[0], 2) and not rec.contact[0].any()
+        np.testing.assert_array_equal(rec.target, env.target.numpy()[w])  # no reset: the same target
+
+
+def test_per_object_groups_count_every_episode():
+    from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
+    from helom.eval.push import per_object
+    from helom.eval.push_rollout import FirstEpisodes
+    from helom.objects import BOX, CYLINDER
+
+    n = 6
+    params = torch.zeros((n, 18))
+    params[:, 3] = torch.tensor([5.0, 6.0, 9.0, 10.0, 14.0, 15.0])  # mass column
+    params[:, -1] = torch.linspace(0.3, 1.0, n)  # surface friction column
+    ok = torch.tensor([True, True, True, False, False, False])
+    ep = FirstEpisodes(
+        outcome=torch.where(ok, OUTCOME_SUCCESS, OUTCOME_TIMEOUT).to(torch.int32),
+        time=torch.where(ok, 2.0, -1.0),
+        disturbed=torch.zeros(n, dtype=torch.bool),
+        start_distance=torch.linspace(1.0, 2.0, n),
+        final_distance=torch.linspace(0.0, 1.0, n),
+        final_yaw_error=torch.zeros(n),
+        start_yaw_error=torch.zeros(n),
+        object_type=torch.tensor([BOX, CYLINDER] * 3, dtype=torch.int32),
+        object_params=params,
+    )
+    out = per_object(ep, primitive=True)
+    assert {k: v["episodes"] for k, v in out["shape"].items()} == {"box": 3, "cylinder": 3}
+    assert out["shape"]["box"]["success_rate"] == pytest.approx(200 / 3)
+    mass = out["mass_kg"]
+    assert [b["episodes"] for b in mass] == [2, 2, 2] and mass[0]["range"][0] == 5.0
+    assert [b["success_rate"] for b in mass] == [100.0, 50.0, 0.0]  # the light objects succeed
+    assert mass[0]["avg_time_s"] == 2.0 and mass[2]["avg_time_s"] is None
+    assert sum(b["episodes"] for b in out["friction"]) == n
+    assert per_object(ep, primitive=False)["shape"]["irregular"]["episodes"] == n
