@@ -18,6 +18,11 @@ import numpy as np
 from helom.sim2real.benchmark import EFFECTS, Case, draw_case
 
 CUT_MIN, EXACT_MIN, PARAM_TOL = 0.70, 0.95, 0.10
+CONFUSION_NOTE = (
+    "One entry per true effect of each case (one per clean case): a true effect that was named is on "
+    "the diagonal; one that was not is matched with a name that is not true (a confusion), else counted "
+    "under 'nothing' (missed); names left over are in the last row."
+)
 
 
 def run_case(seed: int, work: Path, opts=None, keep: bool = False, log=lambda *_: None) -> dict:
@@ -121,20 +126,29 @@ def load(path: Path) -> list[dict]:
 
 
 def confusion(results: list[dict]) -> tuple[list[str], list[str], np.ndarray]:
-    """(rows: true effects + 'none (clean)', cols: named effects + 'nothing', counts): entry (i, j)
-    counts the cases with true effect i in which effect j was named (a two-effect case counts in
-    both of its rows; 'nothing' is a case where no effect was named)."""
-    rows = list(EFFECTS) + ["none (clean)"]
+    """(rows: true effects + 'none (clean / extra)', cols: named effects + 'nothing', counts), one
+    entry per true effect of every case (one per clean case) and one per extra name. A true effect that
+    was named counts on the diagonal; the true effects that were not named are matched, in the
+    library's order, with the names that are not true (a confusion), else counted as 'nothing'
+    (missed); names left over count in the 'none (clean / extra)' row. So a two-effect case named
+    exactly adds 2 to the diagonal and nothing off it (a cross-product count would put the pair's
+    correct names off the diagonal too)."""
+    rows = list(EFFECTS) + ["none (clean / extra)"]
     cols = list(EFFECTS) + ["nothing"]
     C = np.zeros((len(rows), len(cols)), int)
+    order = {e: k for k, e in enumerate(EFFECTS)}
     for r in results:
-        truth = r["truth"] or ["none (clean)"]
-        for t in truth:
-            i = rows.index(t)
-            if not r["named"]:
-                C[i, -1] += 1
-            for n in r["named"]:
-                C[i, cols.index(n)] += 1
+        truth, named = set(r["truth"]), set(r["named"])
+        for t in truth & named:
+            C[rows.index(t), cols.index(t)] += 1
+        missed = sorted(truth - named, key=order.get)
+        extra = sorted(named - truth, key=order.get)
+        for k, t in enumerate(missed):
+            C[rows.index(t), cols.index(extra[k]) if k < len(extra) else -1] += 1
+        for n in extra[len(missed) :]:
+            C[-1, cols.index(n)] += 1
+        if not truth and not named:
+            C[-1, -1] += 1
     return rows, cols, C
 
 
@@ -209,7 +223,7 @@ def summary_md(results: list[dict], title: str, seeds_note: str) -> str:
         cut = sum(r.get("cut", 0) >= CUT_MIN for r in nm)
         L.append(f"| {f} | {len(rs)} | {sum(r['exact'] for r in rs)} | {cut} / {len(nm)} |")
     rows, cols, C = confusion(results)
-    L += ["", "## Confusion matrix (true effect x named effect)", ""]
+    L += ["", "## Confusion matrix (true effect x named effect)", "", CONFUSION_NOTE, ""]
     short = {
         c: c.replace("_friction", "_fr")
         .replace("series_elasticity", "series_el")

@@ -106,10 +106,21 @@ def test_summary_counts_every_case():
     ]
     rows, cols, C = confusion(results)
     assert C[rows.index("delay"), cols.index("delay")] == 2
-    assert C[rows.index("backlash"), cols.index("armature")] == 1
-    assert C[rows.index("none (clean)"), cols.index("nothing")] == 1
-    assert C[rows.index("backlash"), cols.index("delay")] == 1  # a two-effect case counts in both rows
-    assert C.sum() == 6 and set(EFFECTS) <= set(rows)
+    assert C[rows.index("backlash"), cols.index("armature")] == 1  # the missed effect meets the wrong name
+    assert C[rows.index("none (clean / extra)"), cols.index("nothing")] == 1
+    assert C[rows.index("backlash"), cols.index("delay")] == 0  # a correct name stays on the diagonal
+    assert C.sum() == 4 and set(EFFECTS) <= set(rows)
+    # a pair named exactly adds only to the diagonal; a missed effect with no wrong name is 'nothing';
+    # an extra name beyond the truth is in the last row
+    more = [
+        dict(base, seed=4, truth=["delay", "backlash"], named=["backlash", "delay"], exact=True, cut=0.9),
+        dict(base, seed=5, truth=["armature"], named=[], exact=False, cut=0.0),
+        dict(base, seed=6, truth=["delay"], named=["delay", "backlash"], exact=False, cut=0.9),
+    ]
+    rows, cols, C2 = confusion(more)
+    assert np.trace(C2[: len(EFFECTS), : len(EFFECTS)]) == 3 and C2.sum() == 5
+    assert C2[rows.index("armature"), cols.index("nothing")] == 1
+    assert C2[rows.index("none (clean / extra)"), cols.index("backlash")] == 1
     tg = targets(results)
     assert (tg["exact"], tg["named_cases"], tg["cut_ok"], tg["clean_named_nothing"]) == (2, 2, 1, 1)
     md = summary_md(results, "t", "note")
