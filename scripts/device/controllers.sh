@@ -8,7 +8,7 @@
 #   MINUTES=7 EVAL=1 bash scripts/device/controllers.sh
 #
 # The variants differ only in the paper-silent reward sigmas; both sample commands the same way (our
-# choices, see assets/checkpoints/ctrl_axes/README.md): v_y in [-0.45, 0.45] (Table II evaluates
+# choices, see docs/CONTROLLER_TRAINING.md): v_y in [-0.45, 0.45] (Table II evaluates
 # [-0.4, 0.4]), 30 % single-axis draws (only one of v_x, v_y, w_z non-zero), 10 % standing draws, a
 # command held 5 s (the Planner changes commands every step; 10 s held left few transitions).
 set -uo pipefail
