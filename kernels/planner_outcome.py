@@ -2,9 +2,11 @@
 record of each world's last finished episode (for logs and evaluation).
 
 `planner_outcome` combines the robot's fall (kernels.rewards.termination with the Controller's
-thresholds), the push task's success and tilt flags (kernels.planner_rewards.planner_termination)
+thresholds), the push task's success and tilt flags (kernels.planner_termination.planner_termination)
 and the Planner's own step counter; `finish_planner_episodes` keeps the outcome code, success
-time, length and reward sums of every episode that just ended. Both launch (nworld,).
+time, length and reward sums of every episode that just ended. Both launch (nworld,). Every
+parameter is a task constant or a task buffer (none is a MuJoCo model or data field), hence `# In:` /
+`# Out:` in mujoco_warp's grouping.
 """
 
 import warp as wp
@@ -21,16 +23,15 @@ OUTCOME_NAMES = ("success", "timeout", "tilt", "fall")
 
 @wp.kernel
 def planner_outcome(
-    # Model:
+    # In:
     max_episode_steps: int,
     dt: float,
     end_on_success_in: wp.array[int],
-    # Data in:
     episode_step_in: wp.array[int],
     fall_in: wp.array[int],
     success_in: wp.array[int],
     tilt_in: wp.array[int],
-    # Data out:
+    # Out:
     step_success_out: wp.array[int],
     reached_out: wp.array[int],
     success_time_out: wp.array[float],
@@ -77,7 +78,7 @@ def planner_outcome(
 
 @wp.kernel
 def finish_planner_episodes(
-    # Data in:
+    # In:
     done_in: wp.array[int],
     reached_in: wp.array[int],
     success_time_in: wp.array[float],
@@ -85,7 +86,7 @@ def finish_planner_episodes(
     tilt_in: wp.array[int],
     episode_step_in: wp.array[int],
     episode_sum_in: wp.array2d[float],
-    # Data out:
+    # Out:
     last_valid_out: wp.array[float],
     last_outcome_out: wp.array[int],
     last_time_out: wp.array[float],
