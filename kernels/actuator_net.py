@@ -37,15 +37,16 @@ wp.set_module_options({"enable_backward": False})  # evaluated in the simulator,
 
 @wp.kernel
 def actuator_history_kernel(
-    # Model:
+    # In:
     act_qposadr: wp.array[int],
     act_dofadr: wp.array[int],
     # Data in:
     qpos_in: wp.array2d[float],
     qvel_in: wp.array2d[float],
+    # In:
     target_in: wp.array2d[float],
     history_in: wp.array3d[float],
-    # Data out:
+    # Out:
     history_out: wp.array3d[float],
 ):
     worldid, actid = wp.tid()
@@ -60,7 +61,7 @@ def actuator_history_kernel(
 
 @wp.kernel
 def actuator_net_latch_kernel(
-    # Model:
+    # In:
     act_id: wp.array[int],
     act_qposadr: wp.array[int],
     act_dofadr: wp.array[int],
@@ -70,9 +71,11 @@ def actuator_net_latch_kernel(
     qvel_in: wp.array2d[float],
     qacc_warmstart_in: wp.array2d[float],
     ctrl_in: wp.array2d[float],
+    # In:
     torque_in: wp.array2d[float],
+    # Model:
     biasprm_in: wp.array2d[vec10],
-    # Data out:
+    # Out:
     target_out: wp.array2d[float],
     ring_out: wp.array3d[float],
     gainprm_out: wp.array2d[vec10],
@@ -103,11 +106,10 @@ def actuator_net_latch_kernel(
 
 @wp.kernel
 def actuator_net_sample_kernel(
-    # Model:
+    # In:
     lag: int,
-    # Data in:
     ring_in: wp.array3d[float],
-    # Data out:
+    # Out:
     history_out: wp.array3d[float],
 ):
     """history[.., k] = ring[.., k lag] for the errors and the velocities (newest first in both)."""
@@ -126,7 +128,7 @@ def _softsign(x: float) -> float:
 
 @wp.kernel
 def actuator_net_torque_kernel(
-    # Model:
+    # In:
     net_id: wp.array[int],
     kp: wp.array2d[float],
     kd: wp.array2d[float],
@@ -139,9 +141,8 @@ def actuator_net_torque_kernel(
     b3: wp.array[float],
     in_scale: wp.array2d[float],
     out_scale: wp.array[float],
-    # Data in:
     history_in: wp.array3d[float],
-    # Data out:
+    # Out:
     hidden_out: wp.array3d[float],
     torque_out: wp.array2d[float],
 ):
@@ -177,11 +178,10 @@ def actuator_net_torque_kernel(
 
 @wp.kernel
 def actuator_torque_to_qfrc_kernel(
-    # Model:
+    # In:
     act_dofadr: wp.array[int],
-    # Data in:
     torque_in: wp.array2d[float],
-    # Data out:
+    # Out:
     qfrc_out: wp.array2d[float],
 ):
     worldid, actid = wp.tid()

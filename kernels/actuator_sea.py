@@ -52,6 +52,7 @@ def sea_torque_limit(v: float, tau_peak: float, tau_stall: float, qd_max: float)
 def sea_substep_kernel(
     # Model:
     timestep: float,
+    # In:
     act_id: wp.array[int],
     act_qposadr: wp.array[int],
     act_dofadr: wp.array[int],
@@ -71,9 +72,10 @@ def sea_substep_kernel(
     qvel_in: wp.array2d[float],
     qacc_warmstart_in: wp.array2d[float],
     ctrl_in: wp.array2d[float],
+    # Model:
     gainprm_in: wp.array2d[vec10],
     biasprm_in: wp.array2d[vec10],
-    # Data out:
+    # Out:
     motor_pos_out: wp.array2d[float],
     motor_vel_out: wp.array2d[float],
     target_out: wp.array2d[float],
@@ -82,7 +84,9 @@ def sea_substep_kernel(
     tau_last_out: wp.array2d[float],
     servo_kp_out: wp.array2d[float],
     servo_kd_out: wp.array2d[float],
+    # Data out:
     ctrl_out: wp.array2d[float],
+    # Out:
     gainprm_out: wp.array2d[vec10],
     biasprm_out: wp.array2d[vec10],
 ):

@@ -103,7 +103,7 @@ def command_default(default_foot_pos: np.ndarray) -> np.ndarray:
 
 @wp.kernel
 def sample_commands(
-    # Model:
+    # In:
     seed: int,
     sep_left_col: int,
     sep_right_col: int,
@@ -115,9 +115,8 @@ def sample_commands(
     cmd_default: wp.array2d[float],
     cmd_low: wp.array2d[float],
     cmd_high: wp.array2d[float],
-    # Data in:
     mask_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     command_out: wp.array2d[float],
 ):
@@ -176,11 +175,10 @@ def sample_commands(
 
 @wp.kernel
 def resample_timer(
-    # Model:
+    # In:
     resample_steps: int,
-    # Data in:
     reset_in: wp.array[int],
-    # Data out:
+    # Out:
     timer_out: wp.array[int],
     mask_out: wp.array[int],
 ):

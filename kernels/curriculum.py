@@ -49,16 +49,15 @@ class CurriculumConfig:
 
 @wp.kernel
 def curriculum_sample(
-    # Model:
+    # In:
     seed: int,
     nlevel: int,
     range_lo: wp.array[float],
     range_hi: wp.array[float],
     center: wp.array[float],
     level_in: wp.array2d[int],
-    # Data in:
     mask_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     target_out: wp.array2d[float],
     target_level_out: wp.array2d[int],
@@ -82,12 +81,12 @@ def curriculum_sample(
 
 @wp.kernel
 def curriculum_accumulate(
-    # Data in:
+    # In:
     done_in: wp.array[int],
     success_in: wp.array2d[float],
     target_level_in: wp.array2d[int],
     level_in: wp.array2d[int],
-    # Data out:
+    # Out:
     count_out: wp.array2d[float],
     success_sum_out: wp.array2d[float],
 ):
@@ -107,12 +106,12 @@ def curriculum_accumulate(
 
 @wp.kernel
 def curriculum_update(
-    # Model:
+    # In:
     nlevel: int,
     ema_alpha: float,
     up_threshold: float,
     down_threshold: float,
-    # Data out:
+    # Out:
     count_out: wp.array2d[float],
     success_sum_out: wp.array2d[float],
     ema_out: wp.array2d[float],

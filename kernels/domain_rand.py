@@ -94,17 +94,16 @@ class DomainRandConfig:
 
 @wp.kernel
 def randomize_geom_friction(
-    # Model:
+    # In:
     seed: int,
     friction_lo: float,
     friction_hi: float,
     geom_id: wp.array[int],
     geom_friction_nominal: wp.array2d[wp.vec3],
     param_col: int,
-    # Data in:
     mask_in: wp.array[int],
     rng_counter_in: wp.array[int],
-    # Data out:
+    # Out:
     geom_friction_out: wp.array2d[wp.vec3],
     params_out: wp.array2d[float],
 ):
@@ -128,7 +127,7 @@ def randomize_geom_friction(
 
 @wp.kernel
 def randomize_body(
-    # Model:
+    # In:
     seed: int,
     com_lo: wp.vec3,
     com_hi: wp.vec3,
@@ -142,10 +141,9 @@ def randomize_body(
     body_mass_nominal: wp.array2d[float],
     body_inertia_nominal: wp.array2d[wp.vec3],
     param_col: int,
-    # Data in:
     mask_in: wp.array[int],
     rng_counter_in: wp.array[int],
-    # Data out:
+    # Out:
     body_ipos_out: wp.array2d[wp.vec3],
     body_mass_out: wp.array2d[float],
     body_inertia_out: wp.array2d[wp.vec3],
@@ -187,7 +185,7 @@ def randomize_body(
 
 @wp.kernel
 def randomize_actuator_gains(
-    # Model:
+    # In:
     seed: int,
     scale_lo: float,
     scale_hi: float,
@@ -195,10 +193,9 @@ def randomize_actuator_gains(
     actuator_gainprm_nominal: wp.array2d[vec10],
     actuator_biasprm_nominal: wp.array2d[vec10],
     param_col: int,
-    # Data in:
     mask_in: wp.array[int],
     rng_counter_in: wp.array[int],
-    # Data out:
+    # Out:
     actuator_gainprm_out: wp.array2d[vec10],
     actuator_biasprm_out: wp.array2d[vec10],
     params_out: wp.array2d[float],
@@ -233,9 +230,9 @@ def randomize_actuator_gains(
 
 @wp.kernel
 def advance_rng_counter(
-    # Data in:
+    # In:
     mask_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
 ):
     """counter[w] += 1 where mask != 0 (after all randomization kernels of one reset); launch (nworld,)."""

@@ -24,7 +24,7 @@ def controller_obs_size(njoint: int, ncmd: int) -> int:
 
 @wp.kernel
 def controller_obs(
-    # Model:
+    # In:
     base_qposadr: int,
     base_dofadr: int,
     joint_qposadr: wp.array[int],
@@ -35,9 +35,10 @@ def controller_obs(
     # Data in:
     qpos_in: wp.array2d[float],
     qvel_in: wp.array2d[float],
+    # In:
     last_action_in: wp.array2d[float],
     command_in: wp.array2d[float],
-    # Data out:
+    # Out:
     obs_out: wp.array2d[float],
 ):
     """o_t^c = [omega_t, g_t, q_t - q_default, qd_t, a_{t-1}, u_cmd] * obs_scale, launch (nworld, nobs).
@@ -78,18 +79,21 @@ def privileged_obs_size(nfoot: int, nparam: int) -> int:
 
 @wp.kernel
 def privileged_obs(
-    # Model:
+    # In:
     base_qposadr: int,
     base_dofadr: int,
     foot_touch_adr: wp.array[int],
+    # Data in:
     contact_threshold: float,
+    # In:
     priv_scale: wp.array[float],
     # Data in:
     qpos_in: wp.array2d[float],
     qvel_in: wp.array2d[float],
     sensordata_in: wp.array2d[float],
+    # In:
     params_in: wp.array2d[float],
-    # Data out:
+    # Out:
     priv_out: wp.array2d[float],
 ):
     """Privileged (critic-only) observation, launch (nworld, npriv). Layout, each element * priv_scale:
@@ -126,14 +130,14 @@ def privileged_obs(
 
 @wp.kernel
 def foot_pos_base(
-    # Model:
+    # In:
     base_bodyid: int,
     foot_siteid: wp.array[int],
     # Data in:
     xpos_in: wp.array2d[wp.vec3],
     xquat_in: wp.array2d[wp.quat],
     site_xpos_in: wp.array2d[wp.vec3],
-    # Data out:
+    # Out:
     foot_pos_out: wp.array2d[wp.vec3],
 ):
     """Foot site positions relative to the base body origin, in the base frame; launch (nworld, nfoot).

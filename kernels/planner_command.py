@@ -16,7 +16,7 @@ wp.set_module_options({"enable_backward": False})
 
 @wp.kernel
 def planner_command(
-    # Model:
+    # In:
     cmd_offset: wp.array[float],
     cmd_scale: wp.array[float],
     cmd_low: wp.array[float],
@@ -24,9 +24,8 @@ def planner_command(
     sep_left_col: int,
     sep_right_col: int,
     min_sep: float,
-    # Data in:
     action_in: wp.array2d[float],
-    # Data out:
+    # Out:
     command_raw_out: wp.array2d[float],
     command_out: wp.array2d[float],
 ):

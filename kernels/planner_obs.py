@@ -98,14 +98,15 @@ def planner_pose_entry(
 
 @wp.kernel
 def planner_obs(
-    # Model:
+    # In:
     base_qposadr: int,
     object_qposadr: int,
     # Data in:
     qpos_in: wp.array2d[float],
+    # In:
     target_in: wp.array2d[float],
     controller_obs_in: wp.array2d[float],
-    # Data out:
+    # Out:
     obs_out: wp.array2d[float],
 ):
     """o_t^p (layout: module doc), launch (nworld, 12 + nobs_c); target_in (nworld, 3) = x*, y*, yaw*."""
@@ -126,7 +127,7 @@ def planner_obs(
 
 @wp.kernel
 def zero_contact_flags(
-    # Data out:
+    # Out:
     flags_out: wp.array2d[float],
 ):
     """flags = 0, launch (nworld, nfoot); run before `foot_object_contact`."""
@@ -136,16 +137,16 @@ def zero_contact_flags(
 
 @wp.kernel
 def foot_object_contact(
-    # Model:
+    # In:
     geom_role: wp.array[int],
-    contact_dist_max: float,
     # Data in:
+    contact_dist_max: float,
     nacon_in: wp.array[int],
     contact_geom_in: wp.array[wp.vec2i],
     contact_worldid_in: wp.array[int],
     contact_dist_in: wp.array[float],
     contact_type_in: wp.array[int],
-    # Data out:
+    # Out:
     flags_out: wp.array2d[float],
 ):
     """flags[w, i] = 1 if a constraint contact of world w pairs foot i with an object geom.
@@ -176,10 +177,10 @@ def foot_object_contact(
 
 @wp.kernel
 def planner_privileged_obs(
-    # Data in:
+    # In:
     object_params_in: wp.array2d[float],
     contact_in: wp.array2d[float],
-    # Data out:
+    # Out:
     priv_out: wp.array2d[float],
 ):
     """x_t^p, launch (nworld, 18 + nfoot). Layout:

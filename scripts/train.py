@@ -6,6 +6,9 @@
     python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/controller/policy.pt
     python scripts/train.py --stage planner --controller ... --preset no_curriculum   # a Table I ablation
     python scripts/train.py --set runner.ppo.learning_rate=3e-4 --set env.rewards.sigma_xy=0.05
+    python scripts/train.py --device cuda --resume ... \
+        --actuator-net assets/actuator_nets/standin/actuator_net.npz
+        # stage 2 (hybrid; = --set actuator.model=actuator_net --set actuator.actuator_net=...)
     NCCL_NVLS_ENABLE=0 torchrun --nproc_per_node=4 scripts/train.py --distributed --device cuda \
         --num-envs 16384                                   # 4 GPUs, 4096 envs each
 
@@ -30,7 +33,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim.actuator_options import (  # noqa: E402
-    ActuatorModel,
+    actuator_assignments,
     add_actuator_model_args,
     check_actuator_model_args,
 )
@@ -147,6 +150,7 @@ def train_config_from_args(a: argparse.Namespace):
     flags = [f"{FLAGS[dest]}={json.dumps(_plain(value))}" for dest, value in given.items()]
     flags += [item for dest, item in SWITCHES.items() if getattr(a, dest)]
     cfg = set_fields(cfg, flags, what="flag")
+    cfg = set_fields(cfg, actuator_assignments(a), what="--actuator-net" if a.actuator_net else "--standin")
     return set_fields(cfg, a.sets, what="--set")
 
 
@@ -158,19 +162,18 @@ def main(argv: list[str] | None = None) -> None:
     a = parse_args(argv)
     try:
         cfg = train_config_from_args(a).resolved()
-        actuators = ActuatorModel.from_args(a)  # checked before the (slow) env build
     except (ValueError, DeviceError) as e:
         sys.exit(f"error: {e}")
     log_dir = a.log_dir or Path("runs") / cfg.stage
     if a.resume is not None and not a.resume.is_file():
         sys.exit(f"error: --resume {a.resume}: no such checkpoint file")
     if a.distributed:
-        return main_distributed(a, cfg, actuators, log_dir)
+        return main_distributed(a, cfg, log_dir)
     from helom.train.build import build
     from helom.train.loop import save_train_config, train
 
     try:
-        runner, _ = build(cfg, log_dir, actuators)
+        runner, _ = build(cfg, log_dir)
     except ValueError as e:
         sys.exit(f"error: {e}")
     if a.resume is not None:
@@ -186,7 +189,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"training curves: {log_dir / 'training_curves.png'}")
 
 
-def main_distributed(a: argparse.Namespace, cfg, actuators: ActuatorModel, log_dir: Path) -> None:
+def main_distributed(a: argparse.Namespace, cfg, log_dir: Path) -> None:
     """`main` as one rank of a torchrun job (see helom/rl/distributed.py for what is synchronized)."""
     import warp as wp
 
@@ -211,7 +214,7 @@ def main_distributed(a: argparse.Namespace, cfg, actuators: ActuatorModel, log_d
         local = dataclasses.replace(
             cfg, device=device, num_envs=local_envs, seed=rank_seed(cfg.seed, ctx.rank)
         ).resolved()
-        runner, _ = build(local, log_dir, actuators)
+        runner, _ = build(local, log_dir)
         if a.resume is not None:
             if ctx.is_main:
                 runner.load(a.resume, resume=True)

@@ -27,11 +27,10 @@ from benchmarks.peer import kernels_signals as KS
 from benchmarks.peer import kernels_step as KT
 from benchmarks.peer.go1_model import Go1Indices, go1_indices, load_go1
 from benchmarks.peer.task_config import Go1TaskConfig
-from helom.envs import kernels as HK
 from helom.model.scene import SceneConfig
 from helom.sim.batched import BatchedSim, SimConfig
 from helom.sim.graph import CapturedStep
-from helom.sim.reset import reset_state_kernel
+from kernels import episode as episode_kernels
 from kernels.domain_rand import DomainRandConfig, DomainRandomizer
 from kernels.reward_table import reward_sum
 from kernels.rewards import Termination, TerminationConfig
@@ -273,7 +272,7 @@ class Go1VelocityEnv:
                 inputs=[self.physics_dt, k["foot_found_adr"], d.sensordata],
                 outputs=[self.air, self.contact],
             )
-        wp.launch(HK.episode_step_count, dim=n, outputs=[self.episode_step])
+        wp.launch(episode_kernels.episode_step_count, dim=n, outputs=[self.episode_step])
         self.termination.compute(d.qpos, self.episode_step)
         done = self.termination.done
         self._rewards()
@@ -294,7 +293,7 @@ class Go1VelocityEnv:
             outputs=[self.rng["push"], self.push_time, d.qvel],
         )
         wp.launch(
-            HK.finish_episodes,
+            episode_kernels.finish_episodes,
             dim=n,
             inputs=[done, self.episode_sum],
             outputs=[self.episode_step, self.episode_start, self.finished_sum, self.finished_len],
@@ -381,7 +380,7 @@ class Go1VelocityEnv:
             ],
         )
         wp.launch(
-            reset_state_kernel,
+            episode_kernels.reset_state_kernel,
             dim=n,
             inputs=[sim.mjm.nq, sim.mjm.nv, sim.mjm.nu, mask, sim.reset_qpos, sim.home_ctrl],
             outputs=[sim.d.qpos, sim.d.qvel, sim.d.ctrl, sim.d.qacc_warmstart],

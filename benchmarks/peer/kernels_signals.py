@@ -52,7 +52,7 @@ def _foot_velocity(
 
 @wp.kernel
 def rewards(
-    # Model:
+    # In:
     base_qposadr: int,
     base_dofadr: int,
     base_bodyid: int,
@@ -81,11 +81,13 @@ def rewards(
     subtree_com_in: wp.array2d[wp.vec3],
     site_xpos_in: wp.array2d[wp.vec3],
     sensordata_in: wp.array2d[float],
+    # In:
     command_in: wp.array2d[float],
     action_in: wp.array2d[float],
     last_action_in: wp.array2d[float],
+    # Data in:
     contact_time_in: wp.array2d[float],
-    # Data out:
+    # Out:
     peak_out: wp.array2d[float],
     terms_out: wp.array2d[float],
 ):
@@ -173,7 +175,7 @@ def rewards(
 
 @wp.kernel
 def observations(
-    # Model:
+    # In:
     seed: int,
     base_qposadr: int,
     joint_qposadr: wp.array[int],
@@ -190,11 +192,12 @@ def observations(
     qvel_in: wp.array2d[float],
     site_xpos_in: wp.array2d[wp.vec3],
     sensordata_in: wp.array2d[float],
+    # In:
     encoder_bias_in: wp.array2d[float],
     action_in: wp.array2d[float],
     command_in: wp.array2d[float],
     air_time_in: wp.array2d[float],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     actor_out: wp.array2d[float],
     critic_out: wp.array2d[float],

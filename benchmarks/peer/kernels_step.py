@@ -20,15 +20,15 @@ CMD_STANDING = wp.constant(2)
 
 @wp.kernel
 def apply_action(
-    # Model:
+    # In:
     actuator_id: wp.array[int],
     default_joint_pos: wp.array[float],
     action_scale: wp.array[float],
-    # Data in:
     action_in: wp.array2d[float],
-    # Data out:
+    # Out:
     action_out: wp.array2d[float],
     last_action_out: wp.array2d[float],
+    # Data out:
     ctrl_out: wp.array2d[float],
 ):
     """Previous action <- action, action <- action_in (raw, unclipped as in mjlab), joint target
@@ -42,12 +42,12 @@ def apply_action(
 
 @wp.kernel
 def air_time(
-    # Model:
+    # In:
     dt: float,
     foot_found_adr: wp.array[int],
     # Data in:
     sensordata_in: wp.array2d[float],
-    # Data out:
+    # Out:
     air_out: wp.array2d[float],
     contact_out: wp.array2d[float],
 ):
@@ -67,7 +67,7 @@ def air_time(
 
 @wp.kernel
 def push(
-    # Model:
+    # In:
     seed: int,
     dt: float,
     base_qposadr: int,
@@ -78,9 +78,10 @@ def push(
     push_ang: wp.vec3,
     # Data in:
     qpos_in: wp.array2d[float],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     time_left_out: wp.array[float],
+    # Data out:
     qvel_out: wp.array2d[float],
 ):
     """Interval event push_by_setting_velocity: when the world's timer runs out, add U(-r, r) to the
@@ -111,7 +112,7 @@ def push(
 
 @wp.kernel
 def reset_task(
-    # Model:
+    # In:
     seed: int,
     base_qposadr: int,
     joint_qposadr: wp.array[int],
@@ -122,9 +123,8 @@ def reset_task(
     reset_yaw: float,
     interval_lo: float,
     interval_hi: float,
-    # Data in:
     reset_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     qpos_ref_out: wp.array2d[float],
     action_out: wp.array2d[float],
@@ -137,7 +137,7 @@ def reset_task(
 ):
     """New episodes where reset != 0 (mjlab's reset events and manager resets); launch (nworld,).
 
-    Start pose into `qpos_ref` (helom.sim.reset.reset_state_kernel then writes qpos, zero qvel and
+    Start pose into `qpos_ref` (kernels.episode.reset_state_kernel then writes qpos, zero qvel and
     warm start): keyframe pose moved by U(-xy, xy) in x, y and U(z_lo, z_hi) up, turned by U(-yaw, yaw)
     (the keyframe's base orientation is the identity); joints at the keyframe (offset range 0). Actions,
     contact timers, swing peaks and episode sums start at zero; the push timer is drawn anew.
@@ -172,7 +172,7 @@ def reset_task(
 
 @wp.kernel
 def command_step(
-    # Model:
+    # In:
     seed: int,
     dt: float,
     base_qposadr: int,
@@ -187,8 +187,9 @@ def command_step(
     heading_stiffness: float,
     # Data in:
     qpos_in: wp.array2d[float],
+    # In:
     reset_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     time_left_out: wp.array[float],
     heading_target_out: wp.array[float],
@@ -244,7 +245,7 @@ def command_step(
 
 @wp.kernel
 def startup_randomization(
-    # Model:
+    # In:
     seed: int,
     foot_geomid: wp.array[int],
     spin_lo: float,
@@ -252,7 +253,7 @@ def startup_randomization(
     roll_lo: float,
     roll_hi: float,
     bias: float,
-    # Data out:
+    # Out:
     geom_friction_out: wp.array2d[wp.vec3],
     encoder_bias_out: wp.array2d[float],
 ):

@@ -16,10 +16,10 @@ import numpy as np
 import torch
 import warp as wp
 
-from helom.envs import kernels as K
 from helom.envs.locomotion import ALL_FEET, FRONT_FEET, LocomotionConfig, LocomotionCore, ObsScales
 from helom.model.scene import SceneConfig
 from helom.sim.graph import CapturedStep
+from kernels import episode as episode_kernels
 from kernels.commands import CommandConfig, CommandSampler
 from kernels.observations import FootPosBase, PrivilegedObs
 from kernels.reward_table import RewardTerm
@@ -169,7 +169,7 @@ class ControllerEnv(LocomotionCore):
         n, d = self.num_envs, self.sim.d
         self.apply_action()
         self.simulate()
-        wp.launch(K.episode_step_count, dim=n, outputs=[self.episode_step])
+        wp.launch(episode_kernels.episode_step_count, dim=n, outputs=[self.episode_step])
         self.feet.compute(d.xpos, d.xquat, d.site_xpos)
         self.reward.compute(
             d.qpos,
@@ -186,13 +186,13 @@ class ControllerEnv(LocomotionCore):
         done = self.termination.done
         self.find_nonfinite()
         wp.launch(
-            K.end_nonfinite,
+            episode_kernels.end_nonfinite,
             dim=n,
             inputs=[self.nonfinite],
             outputs=[done, self.termination.timeout, self._reward_rows, self.reward.episode_sum],
         )
         wp.launch(
-            K.finish_episodes,
+            episode_kernels.finish_episodes,
             dim=n,
             inputs=[done, self.reward.episode_sum],
             outputs=[self.episode_step, self.episode_start, self.finished_sum, self.finished_len],

@@ -27,11 +27,11 @@ import torch
 import warp as wp
 
 from helom.deploy.sidecar import home_foot_positions
-from helom.envs import kernels as K
 from helom.model.daisy import JOINT_NAMES
 from helom.model.scene import SceneConfig
 from helom.sim.batched import RANDOMIZED_FIELDS, BatchedSim, SimConfig
-from helom.sim.reset import reset_state_kernel
+from kernels import episode as episode_kernels
+from kernels import rows as row_kernels
 from kernels.commands import COMMAND_LAYOUT, command_default
 from kernels.domain_rand import DomainRandConfig, DomainRandomizer
 from kernels.observations import ControllerObs
@@ -197,7 +197,7 @@ class LocomotionCore:
     def apply_action(self) -> None:
         """Joint targets from `action_in`: ctrl = q_default + scale * clip(a); `action` = the clipped a."""
         wp.launch(
-            K.apply_action,
+            episode_kernels.apply_action,
             dim=(self.num_envs, self.num_actions),
             inputs=[
                 self.actuator_id_wp,
@@ -218,7 +218,7 @@ class LocomotionCore:
 
         The task then ends those episodes (`kernels.end_nonfinite`) so that the reset restarts them."""
         wp.launch(
-            K.find_nonfinite,
+            episode_kernels.find_nonfinite,
             dim=self.num_envs,
             inputs=[self.sim.d.qpos, self.sim.d.qvel],
             outputs=[self.nonfinite, self.nonfinite_total],
@@ -227,7 +227,7 @@ class LocomotionCore:
     def end_step(self) -> None:
         """The previous action (observed next step) becomes this step's clipped action."""
         wp.launch(
-            K.copy_rows,
+            row_kernels.copy_rows,
             dim=(self.num_envs, self.num_actions),
             inputs=[self.action],
             outputs=[self.last_action],
@@ -238,7 +238,7 @@ class LocomotionCore:
         previous action, home joint targets, and Table IV randomization (when `domain_rand`)."""
         sim, cfg = self.sim, self.cfg
         wp.launch(
-            K.initial_state,
+            episode_kernels.initial_state,
             dim=self.num_envs,
             inputs=[
                 self._init_seed,
@@ -252,7 +252,7 @@ class LocomotionCore:
             outputs=[self.init_counter, sim.reset_qpos, self.last_action],
         )
         wp.launch(
-            reset_state_kernel,
+            episode_kernels.reset_state_kernel,
             dim=self.num_envs,
             inputs=[sim.mjm.nq, sim.mjm.nv, sim.mjm.nu, mask, sim.reset_qpos, sim.home_ctrl],
             outputs=[sim.d.qpos, sim.d.qvel, sim.d.ctrl, sim.d.qacc_warmstart],

@@ -39,7 +39,7 @@ def object_contact_friction(mu: float, mu_ground: float, average: int) -> float:
 
 @wp.kernel
 def sample_primitive_object(
-    # Model:
+    # In:
     seed: int,
     body_id: int,
     box_geom: int,
@@ -59,9 +59,8 @@ def sample_primitive_object(
     cylinder_fraction: float,
     unused_size: float,
     world_subtree_base: float,
-    # Data in:
     mask_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     object_type_out: wp.array[int],
     object_size_out: wp.array[wp.vec3],
@@ -182,16 +181,15 @@ def sample_primitive_object(
 
 @wp.kernel
 def sample_object_friction(
-    # Model:
+    # In:
     seed: int,
     object_geom: wp.array[int],
     ground_geom: int,
     friction_range: wp.vec2,
     ground_friction_range: wp.vec2,
     friction_average: int,
-    # Data in:
     mask_in: wp.array[int],
-    # Data out:
+    # Out:
     rng_counter_out: wp.array[int],
     object_params_out: wp.array2d[float],
     geom_friction_out: wp.array2d[wp.vec3],

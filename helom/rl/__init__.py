@@ -23,7 +23,8 @@ from .history import ObservationHistory
 from .models import ActorCritic, Critic, GaussianActor
 from .normalizer import EmpiricalNormalizer
 from .ppo import PPO, l2c2_smoothness_loss
-from .runner import OnPolicyRunner, set_seed
+from .rng import set_seed
+from .runner import OnPolicyRunner
 from .storage import RolloutStorage, compute_gae
 
 __all__ = [

@@ -13,6 +13,7 @@ New checkpoints store the numpy state as tensors (`numpy_rng_state`).
 
 from __future__ import annotations
 
+import os
 import pickle
 import zipfile
 from pathlib import Path
@@ -119,3 +120,10 @@ def set_numpy_rng_state(state: Any) -> None:
             float(state["cached_gaussian"]),
         )
     np.random.set_state(state)  # noqa: NPY002
+
+
+def atomic_write(path: Path, write: Any) -> None:
+    """`write(tmp)` then rename tmp to `path`: a reader never sees a half-written file."""
+    tmp = path.with_name(path.name + ".tmp")
+    write(tmp)
+    os.replace(tmp, path)

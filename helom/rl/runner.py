@@ -4,93 +4,25 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import random
 import time
 import warnings
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
-from .checkpoint_io import CheckpointError, load_checkpoint, numpy_rng_state, set_numpy_rng_state
+from .checkpoint_io import CheckpointError, atomic_write, load_checkpoint
 from .config import RunnerConfig, config_to_dict
+from .curves import plot_training_curves, progress
 from .env import VecEnv, check_env, check_obs
 from .estimator import DreamWaQEstimator
 from .history import ObservationHistory
 from .models import ActorCritic
 from .nonfinite import NONFINITE_STOP_FRACTION, NonfiniteGuard
 from .ppo import PPO
+from .rng import get_rng_state, set_rng_state, set_seed
 
 CHECKPOINT_FORMAT = "helom.rl.checkpoint/1"
-
-
-def _progress(iterable: range, enabled: bool, desc: str) -> Any:
-    """tqdm bar when tqdm is installed (the GPU machine may lack it), else the plain iterable."""
-    if enabled:
-        try:
-            from tqdm import tqdm
-
-            return tqdm(iterable, desc=desc, dynamic_ncols=True)
-        except ImportError:
-            pass
-    return _PlainProgress(iterable)
-
-
-class _PlainProgress:
-    def __init__(self, iterable: range) -> None:
-        self._it = iterable
-
-    def __iter__(self):
-        return iter(self._it)
-
-    def write(self, line: str) -> None:
-        print(line, flush=True)
-
-    def close(self) -> None:
-        pass
-
-
-def set_seed(seed: int) -> None:
-    """Seed python, numpy and torch (all devices)."""
-    random.seed(seed)
-    # The legacy global numpy RNG on purpose: it is what env code calling np.random.* draws from.
-    np.random.seed(seed)  # noqa: NPY002
-    torch.manual_seed(seed)
-
-
-def get_rng_state() -> dict[str, Any]:
-    state: dict[str, Any] = {
-        "python": random.getstate(),
-        "numpy": numpy_rng_state(),  # tensors, so the file loads with weights_only=True
-        "torch": torch.get_rng_state(),
-    }
-    if torch.cuda.is_available() and torch.cuda.is_initialized():
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def set_rng_state(state: dict[str, Any]) -> None:
-    random.setstate(state["python"])
-    set_numpy_rng_state(state["numpy"])  # also the tuple that checkpoints before it stored
-    torch.set_rng_state(state["torch"].cpu())
-    if "cuda" in state and torch.cuda.is_available():
-        cuda_states = state["cuda"]
-        if len(cuda_states) != torch.cuda.device_count():
-            warnings.warn(
-                f"checkpoint has CUDA RNG states for {len(cuda_states)} devices, this process sees "
-                f"{torch.cuda.device_count()}: CUDA RNG not restored, resume is not bit-exact",
-                stacklevel=2,
-            )
-        else:
-            torch.cuda.set_rng_state_all([s.cpu() for s in cuda_states])
-
-
-def _atomic_write_bytes(path: Path, write: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 def _finite_or_nan(x: float) -> float | None:
@@ -185,7 +117,7 @@ class OnPolicyRunner:
                     self._writer = False
         first = len(self.metrics)
         last_saved = -1
-        bar = _progress(range(start, end), self.cfg.progress_bar, self.cfg.experiment_name)
+        bar = progress(range(start, end), self.cfg.progress_bar, self.cfg.experiment_name)
         for it in bar:
             t0 = time.perf_counter()
             roll = self._rollout(it)
@@ -393,51 +325,9 @@ class OnPolicyRunner:
         return " | ".join(parts)
 
     def plot_training_curves(self, path: str | Path) -> Path | None:
-        """Write a PNG of the training curves (reward, episode, losses, estimator, learning rate)."""
-        if not self.metrics:
-            return None
-        try:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
-        except ImportError as e:
-            warnings.warn(f"training-curve PNG skipped ({e})", stacklevel=2)
-            return None
-
-        path = Path(path)
-        keys = sorted({k for m in self.metrics for k in m})
-        its = [m["iteration"] for m in self.metrics]
-
-        def series(key: str) -> list[float]:
-            return [float("nan") if m.get(key) is None else m[key] for m in self.metrics]
-
-        panels = [
-            ("reward", [k for k in keys if k.startswith("Train/mean_reward")]),
-            ("episode", ["Train/mean_episode_return", "Train/mean_episode_length"]),
-            ("episode terms", [k for k in keys if k.startswith("Episode/")]),
-            ("losses", [k for k in ("Loss/surrogate", "Loss/value", "Loss/L_smooth") if k in keys]),
-            ("estimator", [k for k in keys if k.startswith("Loss/estimator_")]),
-            ("policy", ["Policy/learning_rate", "Policy/mean_noise_std"]),
-        ]
-        panels = [(t, ks) for t, ks in panels if ks]
-        ncol = 3
-        nrow = math.ceil(len(panels) / ncol)
-        fig = Figure(figsize=(5 * ncol, 3.5 * nrow))
-        FigureCanvasAgg(fig)
-        for i, (title, ks) in enumerate(panels):
-            ax = fig.add_subplot(nrow, ncol, i + 1)
-            for k in ks:
-                ax.plot(its, series(k), label=k.split("/", 1)[-1])
-            if title == "policy":
-                ax.set_yscale("log")
-            ax.set_title(title)
-            ax.set_xlabel("iteration")
-            ax.legend(fontsize=7)
-            ax.grid(alpha=0.3)
-        fig.suptitle(f"{self.cfg.experiment_name}: {self.total_env_steps} env steps")
-        fig.tight_layout()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _atomic_write_bytes(path, lambda p: fig.savefig(p, dpi=100, format="png"))
-        return path
+        """Write a PNG of the training curves (helom/rl/curves.py); None before the first iteration."""
+        title = f"{self.cfg.experiment_name}: {self.total_env_steps} env steps"
+        return plot_training_curves(self.metrics, title, path)
 
     # --------------------------------------------------------------------------------------- checkpoints
     def resolved_config(self) -> dict[str, Any]:
@@ -486,10 +376,10 @@ class OnPolicyRunner:
             "metrics": self.metrics,
             "infos": infos,
         }
-        _atomic_write_bytes(path, lambda p: torch.save(state, p))
+        atomic_write(path, lambda p: torch.save(state, p))
         cfg_path = path.with_suffix(".json")
         text = json.dumps(self.resolved_config(), indent=2, default=str)
-        _atomic_write_bytes(cfg_path, lambda p: p.write_text(text))
+        atomic_write(cfg_path, lambda p: p.write_text(text))
         return path
 
     def load(self, path: str | Path, resume: bool = True) -> dict[str, Any] | None:

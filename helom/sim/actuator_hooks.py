@@ -16,13 +16,11 @@ import numpy as np
 import torch
 import warp as wp
 
+from helom.sim.actuator_config import PerJoint
 from helom.sim.batched import BatchedSim
 
 JOINT_TYPES = ("base", "shoulder", "elbow")
 """Daisy's joint types (J1_base, J2_shoulder, J3_elbow); every leg has one of each."""
-
-PerJoint = float | dict[str, float]
-"""One value for all selected actuators, or a value per joint type ('base', 'shoulder', 'elbow')."""
 
 
 def joint_type(name: str) -> str:

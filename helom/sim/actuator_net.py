@@ -33,9 +33,8 @@ import numpy as np
 import torch
 import warp as wp
 
-from helom.sim.actuator_config import JOINT_SETS
+from helom.sim.actuator_config import JOINT_SETS, PerJoint
 from helom.sim.actuator_hooks import (
-    PerJoint,
     ServoActuators,
     daisy_actuators,
     install_substep_hook,

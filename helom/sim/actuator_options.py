@@ -1,6 +1,8 @@
 """Command-line choice of the actuator model a script simulates: nominal PD (default), the
 measured-robot stand-in (--standin, helom/sim/standin.py) or a trained actuator network
-(--actuator-net, helom/sim/actuator_net.py). Shared by scripts/train.py and scripts/eval_tracking.py.
+(--actuator-net, helom/sim/actuator_net.py). Shared by scripts/train.py (where the flags set the
+controller tree's `actuator` fields: ActuatorConfig, helom/sim/actuator_config.py) and
+scripts/eval_tracking.py.
 
 Parsing imports nothing heavy (the simulator modules load in from_args / attach), so a script's
 argument errors come before the slow imports.
@@ -9,17 +11,17 @@ argument errors come before the slow imports.
 from __future__ import annotations
 
 import argparse
+import copy
 import dataclasses
 import json
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from helom.sim.actuator_config import JOINT_SETS
+from helom.sim.actuator_config import JOINT_SETS, ActuatorConfig, StandInConfig
 
 if TYPE_CHECKING:
     from helom.sim.actuator_net import ActuatorNetConfig
     from helom.sim.batched import BatchedSim
-    from helom.sim.standin import StandInConfig
 
 
 def add_actuator_model_args(p: argparse.ArgumentParser, scope: str = "") -> None:
@@ -57,6 +59,28 @@ def check_actuator_model_args(p: argparse.ArgumentParser, a: argparse.Namespace)
         p.error("--acnet-joints needs --actuator-net")
 
 
+def actuator_assignments(a: argparse.Namespace, prefix: str = "actuator.") -> list[str]:
+    """The ActuatorConfig field assignments (PATH=VALUE, helom.rl.config.apply_overrides) that --standin,
+    --actuator-net and --acnet-joints stand for; raises ValueError for a --standin that is no JSON object."""
+    if a.standin is not None:
+        try:
+            fields = json.loads(a.standin)
+        except json.JSONDecodeError as e:
+            raise ValueError(
+                f"--standin {a.standin!r}: expected a JSON object of StandInConfig fields ({e})"
+            ) from e
+        if not isinstance(fields, dict):
+            raise ValueError(f"--standin {a.standin!r}: expected a JSON object of StandInConfig fields")
+        sets = [f"{prefix}model=standin"]
+        return sets + [f"{prefix}standin.{k}={json.dumps(v)}" for k, v in fields.items()]
+    if a.actuator_net is not None:
+        sets = [f"{prefix}model=actuator_net", f"{prefix}actuator_net={json.dumps(str(a.actuator_net))}"]
+        if a.acnet_joints is not None:
+            sets.append(f"{prefix}acnet_joints={a.acnet_joints}")
+        return sets
+    return []
+
+
 @dataclass
 class ActuatorModel:
     """The chosen actuator model, parsed and checked before any (slow) simulator is built."""
@@ -65,26 +89,32 @@ class ActuatorModel:
     actuator_net: ActuatorNetConfig | None = None
 
     @staticmethod
-    def from_args(a: argparse.Namespace) -> ActuatorModel:
-        """Raises ValueError (with the option's name) on a bad --standin JSON or network file."""
+    def from_config(
+        cfg: ActuatorConfig, where: str = "actuator", net_where: str | None = None
+    ) -> ActuatorModel:
+        """Raises ValueError naming the field (`where`.FIELD; the network file as `net_where`, default
+        `where`.actuator_net) on a bad choice or an unreadable network file."""
         from helom.sim.actuator_net import ActuatorNetConfig, ActuatorNetFile
-        from helom.sim.standin import StandInConfig
 
-        if a.standin is not None:
+        cfg.check(where)
+        if cfg.model == "standin":
+            return ActuatorModel(standin=copy.deepcopy(cfg.standin))
+        if cfg.model == "actuator_net":
+            net = ActuatorNetConfig(cfg.actuator_net, joints=cfg.acnet_joints)
             try:
-                return ActuatorModel(standin=StandInConfig(**json.loads(a.standin)))
-            except (json.JSONDecodeError, TypeError) as e:
-                raise ValueError(
-                    f"--standin {a.standin!r}: expected a JSON object of StandInConfig fields ({e})"
-                ) from e
-        if a.actuator_net is not None:
-            cfg = ActuatorNetConfig(a.actuator_net, joints=a.acnet_joints or "walking")
-            try:
-                ActuatorNetFile.load(cfg.path)
+                ActuatorNetFile.load(net.path)
             except ValueError as e:
-                raise ValueError(f"--actuator-net: {e}") from e
-            return ActuatorModel(actuator_net=cfg)
+                raise ValueError(f"{net_where or where + '.actuator_net'}: {e}") from e
+            return ActuatorModel(actuator_net=net)
         return ActuatorModel()
+
+    @staticmethod
+    def from_args(a: argparse.Namespace) -> ActuatorModel:
+        """The model --standin / --actuator-net / --acnet-joints choose (ValueError naming the option)."""
+        from helom.rl.config import apply_overrides
+
+        cfg = apply_overrides(ActuatorConfig(), actuator_assignments(a, prefix=""), what="--standin")
+        return ActuatorModel.from_config(cfg, net_where="--actuator-net")
 
     def attach(self, sim: BatchedSim) -> dict:
         """Install the model's hook on `sim`; returns what a run records about it (empty for PD)."""

@@ -20,7 +20,7 @@ import warp as wp
 from helom.model.scene import SceneConfig, build_scene
 from helom.sim.device import resolve_device
 from helom.sim.graph import CapturedStep, graphs_enabled
-from helom.sim.reset import reset_state_kernel
+from kernels import episode as episode_kernels
 
 # Model fields given one row per world, so that tasks can randomize them (Table IV, object table).
 RANDOMIZED_FIELDS = (
@@ -171,7 +171,7 @@ class BatchedSim:
             self.t.reset_qpos.copy_(qpos)
             src = self.reset_qpos
         wp.launch(
-            reset_state_kernel,
+            episode_kernels.reset_state_kernel,
             dim=self.nworld,
             inputs=[self.mjm.nq, self.mjm.nv, self.mjm.nu, self.reset_mask, src, self.home_ctrl],
             outputs=[self.d.qpos, self.d.qvel, self.d.ctrl, self.d.qacc_warmstart],

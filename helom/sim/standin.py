@@ -23,15 +23,12 @@ Parameters and their sources: docs/STANDIN.md.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-
 import numpy as np
 import torch
 import warp as wp
 
+from helom.sim.actuator_config import PerJoint, StandInConfig
 from helom.sim.actuator_hooks import (
-    PerJoint,
     ServoActuators,
     daisy_actuators,
     install_substep_hook,
@@ -47,41 +44,6 @@ __all__ = ["PerJoint", "StandIn", "StandInConfig", "attach_standin", "joint_type
 GEAR_RATIO = {"base": 762.22, "shoulder": 1462.22, "elbow": 762.22}  # X8-9, X8-16, X8-9
 PEAK_TORQUE = {"base": 20.0, "shoulder": 38.0, "elbow": 20.0}
 MAX_SPEED = {"base": 3.142, "shoulder": 1.571, "elbow": 3.142}
-
-
-@dataclass
-class StandInConfig:
-    actuators: Sequence[str] | None = None
-    """Actuator names given the SEA model; None: all 18 Daisy joints."""
-    worlds: Sequence[int] | None = None
-    """Worlds that are the stand-in; None: all. The others stay nominal PD."""
-    spring_k: PerJoint = field(default_factory=lambda: {"base": 100.0, "shoulder": 150.0, "elbow": 100.0})
-    """Spring stiffness, Nm/rad: inside HEBI's 70-170 Nm/rad of the (linear) pre-2019 X-series units;
-    the shoulder (X8-16, twice the torque) stiffer."""
-    spring_damping: PerJoint = 0.3
-    """Damping across the spring, Nm s/rad (the elastomer's loss)."""
-    rotor_inertia: float = 8.0e-8
-    """Rotor inertia at the motor, kg m^2 (assumed, X8 class); reflected J_m = J_rotor N^2 with HEBI's
-    gear ratios N: 0.046 (X8-9) and 0.171 (X8-16) kg m^2 at the output."""
-    latency_s: PerJoint = 0.01
-    """Command latency, s, rounded to physics substeps (0.005 s): 10 ms = 2 substeps."""
-    coulomb: PerJoint = field(default_factory=lambda: {"base": 0.4, "shoulder": 0.8, "elbow": 0.4})
-    """Motor-side Coulomb friction at the output, Nm (2 % of the peak torque)."""
-    stall_factor: float = 2.0
-    """Torque-speed curve tau_stall (1 - |v| / qd_max) with tau_stall = stall_factor x peak, clipped at
-    the peak (20 / 38 Nm): full torque up to half the rated speed (3.142 / 1.571 rad/s), 0 at it."""
-    torque_speed: bool = True
-    """False: only the peak-torque clip."""
-    kp_scale: float = 1.0
-    """Motor-side servo kp relative to the actuator's (possibly randomized) kp."""
-    kd_scale: float = 1.0
-    """Motor-side servo kd relative to the actuator's kd."""
-
-    def to_dict(self) -> dict:
-        d = dict(self.__dict__)
-        for k in ("actuators", "worlds"):
-            d[k] = None if d[k] is None else list(d[k])
-        return d
 
 
 def _per_joint(value: PerJoint, names: list[str], what: str) -> np.ndarray:

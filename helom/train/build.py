@@ -19,25 +19,26 @@ if TYPE_CHECKING:
     from helom.envs.controller import ControllerEnv
     from helom.envs.planner import PlannerEnv
     from helom.rl.runner import OnPolicyRunner
-    from helom.sim.actuator_options import ActuatorModel
     from helom.train.config import ControllerTrainConfig, PlannerTrainConfig, TrainConfig
 
 
 def build_controller(
-    cfg: ControllerTrainConfig, log_dir: str | Path | None = None, actuators: ActuatorModel | None = None
+    cfg: ControllerTrainConfig, log_dir: str | Path | None = None
 ) -> tuple[OnPolicyRunner, ControllerEnv]:
-    """ControllerEnv on `cfg.env` (with `actuators`' model attached; None: PD) and its runner.
+    """ControllerEnv on `cfg.env` with the actuator model `cfg.actuator` attached, and its runner.
 
-    `cfg` must be resolved (`cfg.resolved()`); raises ValueError for a bad actuator model."""
+    `cfg` must be resolved (`cfg.resolved()`); raises ValueError for a bad actuator model (checked
+    before the env is built)."""
     from helom.envs.controller import ControllerEnv
     from helom.rl.runner import OnPolicyRunner
+    from helom.sim.actuator_options import ActuatorModel
 
     _check_resolved(cfg)
+    actuators = ActuatorModel.from_config(cfg.actuator)
     env_cfg = copy.deepcopy(cfg.env)  # the env writes its stream seeds into its config
     env = ControllerEnv(env_cfg)
     env_record = dataclasses.asdict(env_cfg)
-    if actuators is not None:
-        env_record.update(actuators.attach(env.sim))
+    env_record.update(actuators.attach(env.sim))
     runner = OnPolicyRunner(env, copy.deepcopy(cfg.runner), log_dir=log_dir, env_cfg=env_record)
     return runner, env
 
@@ -64,14 +65,10 @@ def build_planner(
     return runner, env
 
 
-def build(cfg: TrainConfig, log_dir: str | Path | None = None, actuators: ActuatorModel | None = None):
+def build(cfg: TrainConfig, log_dir: str | Path | None = None):
     """`build_controller` or `build_planner` by the tree's stage; returns (runner, env)."""
     if cfg.stage == "controller":
-        return build_controller(cfg, log_dir, actuators)
-    if actuators is not None and (actuators.standin is not None or actuators.actuator_net is not None):
-        raise ValueError(
-            "the actuator model (--standin / --actuator-net) is an option of the controller stage"
-        )
+        return build_controller(cfg, log_dir)
     return build_planner(cfg, log_dir)
 
 

@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 from helom.envs.controller import ControllerEnvConfig
 from helom.envs.planner import REWARD_GROUPS, PlannerEnvConfig
 from helom.rl.config import CriticConfig, RunnerConfig, apply_overrides, controller_config, planner_config
+from helom.sim.actuator_config import ActuatorConfig
 
 DEVICE_DEFAULTS = {"cpu": (48, 120), "cuda": (4096, 1500)}
 """(num_envs, iterations) by device kind when the run leaves them unset: CPU runs are smoke or
@@ -134,6 +135,9 @@ class ControllerTrainConfig(TrainConfig):
     stage: ClassVar[str] = "controller"
     env: ControllerEnvConfig = field(default_factory=ControllerEnvConfig)
     """The Controller task (helom/envs/controller.py)."""
+    actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
+    """The actuator model simulated: PD (default), the measured-robot stand-in or an actuator network
+    (the paper's stage 2; scripts/train.py --standin / --actuator-net set it)."""
     runner: RunnerConfig = field(default_factory=controller_config)
     """The learner: one critic, the DreamWaQ estimator on (helom.rl.config.controller_config)."""
 

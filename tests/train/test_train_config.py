@@ -147,3 +147,54 @@ def test_cli_flags_are_shorthands_for_fields():
         cli.train_config_from_args(cli.parse_args(["--stage", "planner", "--env", "friction_mix=1"]))
     with pytest.raises(SystemExit):  # argparse: the controller stage has no --controller
         cli.parse_args(["--controller", "c.pt"])
+
+
+def test_actuator_model_is_part_of_the_controller_tree():
+    """--standin / --actuator-net set ControllerTrainConfig.actuator (saved with the run); bad choices name
+    the field; the planner tree has no actuator model."""
+    cli = _cli()
+    net = ROOT / "assets" / "actuator_nets" / "standin" / "actuator_net.npz"
+    cfg = cli.train_config_from_args(cli.parse_args(["--actuator-net", str(net), "--acnet-joints", "all"]))
+    assert (cfg.actuator.model, cfg.actuator.actuator_net, cfg.actuator.acnet_joints) == (
+        "actuator_net",
+        str(net),
+        "all",
+    )
+    assert cfg.to_dict()["actuator"]["acnet_joints"] == "all"
+    cfg = cli.train_config_from_args(
+        cli.parse_args(["--standin", '{"latency_s": 0.02, "torque_speed": false}'])
+    )
+    assert cfg.actuator.model == "standin" and cfg.actuator.standin.latency_s == 0.02
+    assert cfg.actuator.standin.torque_speed is False and cfg.actuator.standin.kp_scale == 1.0
+    same = set_fields(
+        ControllerTrainConfig(),
+        ["actuator.model=standin", "actuator.standin.latency_s=0.02", "actuator.standin.torque_speed=false"],
+    )
+    assert same.actuator == cfg.actuator
+    assert ControllerTrainConfig().actuator.model == "pd"
+    with pytest.raises(ValueError, match="no field 'nope' in StandInConfig"):
+        cli.train_config_from_args(cli.parse_args(["--standin", '{"nope": 1}']))
+    with pytest.raises(ValueError, match="expected float"):
+        set_fields(ControllerTrainConfig(), ["actuator.standin.latency_s=fast"])
+    with pytest.raises(ValueError, match="no field 'actuator' in PlannerTrainConfig"):
+        set_fields(PlannerTrainConfig(), ["actuator.model=standin"])
+
+    from helom.sim.actuator_options import ActuatorModel
+
+    for sets, message in [
+        (
+            ["actuator.model=spring"],
+            r"actuator.model 'spring': expected one of \['pd', 'standin', 'actuator_net'\]",
+        ),
+        (["actuator.model=actuator_net"], "needs actuator.actuator_net"),
+        (["actuator.actuator_net=x.npz"], "set actuator.model=actuator_net"),
+        (
+            ["actuator.model=actuator_net", "actuator.actuator_net=x.npz"],
+            "actuator.actuator_net: .*no network",
+        ),
+        (["actuator.acnet_joints=legs"], "acnet_joints 'legs'"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            ActuatorModel.from_config(set_fields(ControllerTrainConfig(), sets).actuator)
+    model = ActuatorModel.from_config(cfg.actuator)
+    assert model.standin == cfg.actuator.standin and model.actuator_net is None

@@ -4,10 +4,19 @@ Neither is part of a training step; `PlannerEnv.disturb_midway` / `object_yaw` l
 `step()`.
 """
 
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import torch
 import warp as wp
 
 from kernels.geometry import yaw_quat
 from kernels.math import free_quat, quat_yaw
+
+if TYPE_CHECKING:
+    from helom.envs.planner.env import PlannerEnv
 
 wp.set_module_options({"enable_backward": False})
 
@@ -93,3 +102,47 @@ def object_yaw_kernel(
     """World yaw of the object (for tests and evaluation); launch (nworld,)."""
     worldid = wp.tid()
     yaw_out[worldid] = quat_yaw(free_quat(qpos_in, worldid, object_qposadr))
+
+
+def disturb_midway(
+    env: PlannerEnv,
+    seed: int = 0,
+    fraction: float = 0.6,
+    latest_step: int = 400,
+    shift: tuple[float, float] = (0.2, 0.4),
+    turn: tuple[float, float] = (math.radians(20.0), math.radians(45.0)),
+) -> None:
+    """Launch `disturb_object_midway` on `env`'s worlds not yet `disturbed`: once the object has covered
+    (1 - fraction) of its start distance to the target (or at `latest_step`), it jumps sideways by
+    U(shift) m and turns by +-U(turn) rad."""
+    d = env.core.sim.d
+    wp.launch(
+        disturb_object_midway,
+        dim=env.num_envs,
+        inputs=[
+            int(seed),
+            env.object_qposadr,
+            env.object_dofadr,
+            float(fraction),
+            int(latest_step),
+            wp.vec2(*shift),
+            wp.vec2(*turn),
+            env.target,
+            env.reward.d_task,
+            env.episode_step,
+        ],
+        outputs=[d.qpos, d.qvel, env.disturbed],
+        device=env.core.sim.device,
+    )
+
+
+def object_yaw(env: PlannerEnv) -> torch.Tensor:
+    """(N,) world yaw of `env`'s objects (a fresh tensor)."""
+    wp.launch(
+        object_yaw_kernel,
+        dim=env.num_envs,
+        inputs=[env.core.sim.d.qpos, env.object_qposadr],
+        outputs=[env.object_yaw_out],
+        device=env.core.sim.device,
+    )
+    return wp.to_torch(env.object_yaw_out).clone()

@@ -11,7 +11,6 @@ One step (package doc for the task) is three segments, captured on a GPU as one 
 
 from __future__ import annotations
 
-import math
 import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict, replace
@@ -23,10 +22,9 @@ import numpy as np
 import torch
 import warp as wp
 
-from helom.envs import kernels as K
 from helom.envs.locomotion import FRONT_FEET, LocomotionCore
 from helom.envs.planner.config import PlannerEnvConfig, friction_average, planner_scene
-from helom.envs.planner.disturb import disturb_object_midway, object_yaw_kernel
+from helom.envs.planner.disturb import disturb_midway, object_yaw
 from helom.envs.planner.frozen_policy import (
     FrozenController,
     FrozenPolicy,
@@ -37,6 +35,8 @@ from helom.envs.planner.placement import front_reach, place_episode
 from helom.envs.planner.stats import episode_stats, planner_export_info, planner_state_arrays
 from helom.objects.sampling import ObjectSampler
 from helom.sim.graph import CapturedStep, Segment
+from kernels import episode as episode_kernels
+from kernels import rows as row_kernels
 from kernels.commands import COMMAND_LAYOUT, P_LF_Y, P_RF_Y
 from kernels.curriculum import PLANNER_TARGET_HI, PLANNER_TARGET_LO, Curriculum
 from kernels.planner_command import planner_command
@@ -170,7 +170,7 @@ class PlannerEnv:
             self.last_time = wp.full(n, -1.0, dtype=float)
             self.last_length = wp.zeros(n, dtype=int)
             self.disturbed = wp.zeros(n, dtype=int)
-            self._object_yaw = wp.zeros(n, dtype=float)
+            self.object_yaw_out = wp.zeros(n, dtype=float)  # written by object_yaw()
 
         self.robot_fall = Termination(n, cfg.robot_fall, base_qposadr=core.base_qposadr, device=dev)
         self.termination = PlannerTermination(
@@ -304,11 +304,11 @@ class PlannerEnv:
         core.apply_action()
         core.simulate()
         core.end_step()
-        wp.launch(K.episode_step_count, dim=n, outputs=[self.episode_step])
+        wp.launch(episode_kernels.episode_step_count, dim=n, outputs=[self.episode_step])
         core.find_nonfinite()
         self.robot_fall.compute(d.qpos, self.episode_step)
         # A world whose physics blew up ends as a fall (a failure); its rewards are zeroed below.
-        wp.launch(K.or_flags, dim=n, inputs=[core.nonfinite], outputs=[self.robot_fall.done])
+        wp.launch(row_kernels.or_flags, dim=n, inputs=[core.nonfinite], outputs=[self.robot_fall.done])
         self.termination.compute(d.qpos, self.target, self.episode_step)
         wp.launch(
             planner_outcome,
@@ -334,13 +334,16 @@ class PlannerEnv:
         self.priv.compute_contact(d)
         self.reward.compute(m, d, self.target, self.command_raw, self.last_command_raw, self.step_success)
         wp.launch(
-            K.end_nonfinite,
+            episode_kernels.end_nonfinite,
             dim=n,
             inputs=[core.nonfinite],
             outputs=[self.done, self.time_out, self.rewards, self.reward.episode_sum],
         )
         wp.launch(
-            K.copy_rows, dim=(n, self.num_actions), inputs=[self.command_raw], outputs=[self.last_command_raw]
+            row_kernels.copy_rows,
+            dim=(n, self.num_actions),
+            inputs=[self.command_raw],
+            outputs=[self.last_command_raw],
         )
         wp.launch(
             finish_planner_episodes,
@@ -402,7 +405,9 @@ class PlannerEnv:
             ],
         )
         self.reward.reset(mask, d.qpos, self.target)
-        wp.launch(K.zero_masked_rows, dim=(n, self.priv.nfoot), inputs=[mask], outputs=[self.priv.contact])
+        wp.launch(
+            row_kernels.zero_masked_rows, dim=(n, self.priv.nfoot), inputs=[mask], outputs=[self.priv.contact]
+        )
 
     def observe(self) -> None:
         """Recompute o_t^p and the critic's x_t^p from the current state (after a scripted state change)."""
@@ -419,7 +424,7 @@ class PlannerEnv:
         )
         self.obs.compute(self.core.sim.d.qpos, self.target, self.core.obs.obs)
         wp.launch(
-            K.concat_rows,
+            row_kernels.concat_rows,
             dim=(self.num_envs, self.critic.shape[1]),
             inputs=[self.obs.obs, self.priv.priv],
             outputs=[self.critic],
@@ -433,48 +438,14 @@ class PlannerEnv:
         """End episodes at the first success (evaluation) or hold (training); graph-safe."""
         self.end_on_success_flag.fill_(int(bool(value)))
 
-    def disturb_midway(
-        self,
-        seed: int = 0,
-        fraction: float = 0.6,
-        latest_step: int = 400,
-        shift: tuple[float, float] = (0.2, 0.4),
-        turn: tuple[float, float] = (math.radians(20.0), math.radians(45.0)),
-    ) -> None:
-        """Apply the Fig. 5 disturbance (kernel `disturb_object_midway`) where not yet applied.
-
-        Call after `step()`; clear `disturbed` (e.g. `env.disturbed.zero_()`) to arm it again.
-        """
-        d = self.core.sim.d
-        wp.launch(
-            disturb_object_midway,
-            dim=self.num_envs,
-            inputs=[
-                int(seed),
-                self.object_qposadr,
-                self.object_dofadr,
-                float(fraction),
-                int(latest_step),
-                wp.vec2(*shift),
-                wp.vec2(*turn),
-                self.target,
-                self.reward.d_task,
-                self.episode_step,
-            ],
-            outputs=[d.qpos, d.qvel, self.disturbed],
-            device=self.core.sim.device,
-        )
+    def disturb_midway(self, seed: int = 0, **kwargs) -> None:
+        """The Fig. 5 disturbance where not yet applied (helom/envs/planner/disturb.py `disturb_midway`
+        says when and how much); call after `step()`, clear `disturbed` to arm it again."""
+        disturb_midway(self, seed, **kwargs)
 
     def object_yaw(self) -> torch.Tensor:
         """(N,) world yaw of the objects (a fresh tensor)."""
-        wp.launch(
-            object_yaw_kernel,
-            dim=self.num_envs,
-            inputs=[self.core.sim.d.qpos, self.object_qposadr],
-            outputs=[self._object_yaw],
-            device=self.core.sim.device,
-        )
-        return wp.to_torch(self._object_yaw).clone()
+        return object_yaw(self)
 
     # ---- checkpoints, export --------------------------------------------------------------------------
     def state_dict(self) -> dict:

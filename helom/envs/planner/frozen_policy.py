@@ -18,8 +18,8 @@ from typing import Any
 import torch
 import warp as wp
 
-from helom.envs import kernels as K
 from helom.envs.locomotion import LocomotionConfig, LocomotionCore
+from kernels import rows as row_kernels
 
 
 @dataclass
@@ -58,7 +58,7 @@ class FrozenController:
         """Append the core's current o_t^c (fresh worlds: fill), then clear `fresh`; Warp launches."""
         core = self.core
         wp.launch(
-            K.history_push,
+            row_kernels.history_push,
             dim=(core.num_envs, core.obs.nobs),
             inputs=[core.obs.obs, self.fresh],
             outputs=[self.history],
