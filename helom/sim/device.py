@@ -3,17 +3,43 @@
 from __future__ import annotations
 
 import os
+import sys
+import tempfile
 
 import warp as wp
+
+NO_DRIVER_LINE = "Could not find or load the NVIDIA CUDA driver"
+"""Warp's native start-up line on a machine without an NVIDIA driver (dropped by `init_warp`)."""
 
 
 class DeviceError(RuntimeError):
     """The requested compute device does not exist on this machine."""
 
 
+def init_warp() -> None:
+    """`wp.init()` without Warp's "Could not find or load the NVIDIA CUDA driver" line on a CPU-only
+    machine: asking for a GPU there fails with our own error (`resolve_device`), so a CPU run stays free
+    of a warning it cannot act on. Warp prints from native code, so file descriptor 2 is captured for the
+    call; every other line it prints is passed on."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as captured:
+        os.dup2(captured.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        captured.seek(0)
+        text = captured.read().decode("utf-8", "replace")
+    kept = [line for line in text.splitlines(keepends=True) if NO_DRIVER_LINE not in line]
+    if kept:
+        sys.stderr.write("".join(kept))
+
+
 def resolve_device(name: str) -> str:
     """Map 'cpu' / 'cuda' / 'cuda:N' to a Warp device name, or raise a plain-language error."""
-    wp.init()
+    init_warp()
     name = name.strip().lower()
     if name == "cpu":
         return "cpu"
