@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.benchmark import HELDOUT_SEEDS  # noqa: E402
-from helom.sim2real.benchmark_score import load, run_case, summary_md  # noqa: E402
+from helom.sim2real.benchmark_score import load, rescore_case, run_case, summary_md  # noqa: E402
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -39,6 +39,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, default=None, help="case folders (default: a temporary folder)")
     ap.add_argument("--keep", action="store_true", help="keep every case's recordings and report")
     ap.add_argument("--summary-only", action="store_true", help="rewrite README.md from results.jsonl")
+    ap.add_argument(
+        "--rescore",
+        action="store_true",
+        help="score the cases kept in --work again (new scores of old runs) into OUT/results.jsonl",
+    )
     a = ap.parse_args(argv)
     seeds = parse_seeds(a.seeds)
     held = set(seeds) <= set(HELDOUT_SEEDS)
@@ -49,7 +54,22 @@ def main(argv: list[str] | None = None) -> int:
     res_path = a.out / "results.jsonl"
     done = {r["seed"] for r in load(res_path)}
     work = a.work or Path(tempfile.mkdtemp(prefix="helom_s2r_bench_"))
-    if not a.summary_only:
+    if a.rescore:
+        if a.work is None:
+            print("error: --rescore needs --work (the folder of the kept cases)", file=sys.stderr)
+            return 2
+        old = {r["seed"]: r for r in load(res_path)}
+        lines = []
+        for s in seeds:
+            if not (a.work / f"case_{s}" / "out" / "report.json").is_file():
+                continue
+            r = rescore_case(s, a.work)
+            r["seconds"] = old.get(s, {}).get("seconds", 0.0)
+            lines.append(json.dumps(r))
+        keep = [json.dumps(r) for s, r in old.items() if s not in set(seeds)]
+        res_path.write_text("".join(x + "\n" for x in keep + lines))
+        done = set(seeds)
+    if not a.summary_only and not a.rescore:
         for s in seeds:
             if s in done:
                 continue

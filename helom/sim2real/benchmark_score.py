@@ -35,15 +35,61 @@ def run_case(seed: int, work: Path, opts=None, keep: bool = False, log=lambda *_
     opts = opts or Options(plots=False)
     try:
         rep = run_workflow(case.train, work / "out", case.test, opts, log=log)
-        res = score(case, rep)
-        res["truth_gap"] = truth_gap(case, work / "data_truth", rep["heldout_gap"]["score"], opts.window)
-        res["truth_cut"] = 1.0 - res["truth_gap"] / res["gap_before"] if res["gap_before"] > 0 else 0.0
+        res = score_with_truth(case, rep, work / "data_truth", opts.window)
     except Exception as e:  # a crash is a result too: it fails the case
         res = dict(_base(case), error=f"{type(e).__name__}: {e}", exact=False, named=[])
     res["seconds"] = time.time() - t0
     if not keep:
         shutil.rmtree(work, ignore_errors=True)
     return res
+
+
+def score_with_truth(case: Case, rep: dict, truth_dir: Path, window: float) -> dict:
+    """score() plus what the truth model itself achieves: its held-out gap under the headline's
+    replay (`truth_gap`, `truth_cut`) and under the windowed replay (`truth_cut_windowed`)."""
+    res = score(case, rep)
+    res["truth_gap"] = truth_gap(case, truth_dir, rep["heldout_gap"]["score"], window)
+    res["truth_cut"] = _cut(res["gap_before"], res["truth_gap"])
+    if res["gap_windowed_before"] is not None:
+        tw = truth_gap(case, truth_dir, "windowed", window)
+        res["truth_cut_windowed"] = _cut(res["gap_windowed_before"], tw)
+    return res
+
+
+def rescore_case(seed: int, work: Path, window: float = 0.5) -> dict:
+    """Score a case kept by run_case(keep=True) again from its files (truth.json, report.json): new
+    scores of old runs without rerunning the workflow."""
+    work = Path(work) / f"case_{seed}"
+    case = Case(**json.loads((work / "data" / "truth.json").read_text()))
+    rep = json.loads((work / "out" / "report.json").read_text())
+    return score_with_truth(case, rep, work / "data_truth", window)
+
+
+def _cut(before: float, after: float) -> float:
+    return 1.0 - after / before if before > 0 else 0.0
+
+
+def outcome(r: dict) -> str:
+    """The case's outcome category: 'clean' (nothing hidden, nothing named), 'cut' (named exactly,
+    held-out cut >= CUT_MIN), 'truth cannot cut' (named exactly, cut short, and the truth model's own
+    cut is short too: the score, not the naming, limits it), 'sensitive' (named exactly, cut short
+    though the truth cuts it, but the windowed cut, each window replayed from its measured state, is
+    >= CUT_MIN: a small parameter error grows into a large whole-recording trajectory error),
+    'not cut' (named exactly, none of these), 'misnamed' (anything else)."""
+    if "error" in r or not r.get("exact"):
+        return "misnamed"
+    if not r["truth"]:
+        return "clean"
+    if r.get("cut", 0.0) >= CUT_MIN:
+        return "cut"
+    if r.get("truth_cut") is not None and r["truth_cut"] < CUT_MIN:
+        return "truth cannot cut"
+    if (r.get("cut_windowed") or 0.0) >= CUT_MIN:
+        return "sensitive"
+    return "not cut"
+
+
+OUTCOMES = ("cut", "truth cannot cut", "sensitive", "not cut", "misnamed", "clean")
 
 
 def truth_gap(case: Case, truth_dir: Path, score_kind: str, window: float) -> float:
@@ -101,13 +147,18 @@ def score(case: Case, rep: dict) -> dict:
                         "rel_error": abs(fitted - truth) / max(abs(truth), 1e-12),
                     }
                 )
+    win = rep.get("windowed") or {}
+    wb, wa = win.get("gap_before"), win.get("gap_after")
     return dict(
         _base(case),
         named=named,
         exact=sorted(named) == sorted(case.names),
         gap_before=before,
         gap_after=after,
-        cut=1.0 - after / before if before > 0 else 0.0,
+        cut=_cut(before, after),
+        gap_windowed_before=wb,
+        gap_windowed_after=wa,
+        cut_windowed=None if wb is None else _cut(wb, wa),
         score=hl["score"],
         noise_floor=rep["noise_floor"],
         params=params,
@@ -170,23 +221,29 @@ def targets(results: list[dict]) -> dict:
         "params": len(params),
         "params_within_10pct": sum(p["rel_error"] <= PARAM_TOL for p in params),
         "errors": sum("error" in r for r in results),
+        "outcomes": {o: sum(outcome(r) == o for r in results) for o in OUTCOMES},
     }
+
+
+def _pct(r: dict, x: float | None) -> str:
+    return "-" if x is None or not r["truth"] else f"{100 * x:.0f} %"
 
 
 def _case_row(r: dict) -> str:
     hidden, named = ", ".join(r["truth"]) or "-", ", ".join(r.get("named", [])) or "-"
     if "error" in r:
         crash = f"crashed: {r['error'][:80]}"
-        return f"| {r['seed']} | {r['family']} | {hidden} | {crash} | no | - | - | - | - | - |"
+        return f"| {r['seed']} | {r['family']} | {hidden} | {crash} | no | - | - | - | - | - | misnamed | - |"
     pe = r.get("max_param_error")
     pe = "-" if pe is None else f"{100 * pe:.1f} %"
     exact = "yes" if r["exact"] else "**no**"
     gap = f"{r['gap_before']:.3g} -> {r['gap_after']:.3g}"
     tc = r.get("truth_cut")
     tc = "-" if tc is None or not r["truth"] else f"{100 * tc:.0f} %"
+    win = f"{_pct(r, r.get('cut_windowed'))} ({_pct(r, r.get('truth_cut_windowed'))})"
     return (
         f"| {r['seed']} | {r['family']} | {hidden} | {named} | {exact} | {gap} | {100 * r['cut']:.0f} % | "
-        f"{tc} | {pe} | {r.get('seconds', 0):.0f} |"
+        f"{tc} | {pe} | {win} | {outcome(r)} | {r.get('seconds', 0):.0f} |"
     )
 
 
@@ -205,6 +262,14 @@ def summary_md(results: list[dict], title: str, seeds_note: str) -> str:
         f"{ok(tg['clean_named_nothing'] == tg['clean_cases'])} |",
         f"| parameters within 10 % (exactly named cases) | {tg['params_within_10pct']} / {tg['params']} | "
         f"{ok(tg['params_within_10pct'] == tg['params'])} |",
+        "",
+    ]
+    oc = ", ".join(f"{o} {n}" for o, n in tg["outcomes"].items())
+    L += [
+        f"Outcomes (a breakdown beside the targets, whose definitions are unchanged): {oc}. 'truth cannot "
+        "cut': named exactly, cut < 70 % and the truth model's own cut < 70 %; 'sensitive': named "
+        "exactly, cut < 70 % though the truth cuts it, windowed cut (0.5 s windows replayed from the "
+        "measured state) >= 70 %.",
         "",
     ]
     if tg["errors"]:
@@ -239,8 +304,8 @@ def summary_md(results: list[dict], title: str, seeds_note: str) -> str:
     L += ["", "## Every case", ""]
     L.append(
         "| seed | family | hidden | named | exact | held-out gap before -> after (rad) | cut | truth cut | "
-        "worst param error | s |"
+        "worst param error | windowed cut (truth) | outcome | s |"
     )
-    L.append("|---|---|---|---|---|---|---|---|---|---|")
+    L.append("|---" * 12 + "|")
     L += [_case_row(r) for r in sorted(results, key=lambda r: r["seed"])]
     return "\n".join(L) + "\n"

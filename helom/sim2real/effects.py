@@ -175,7 +175,7 @@ LIBRARY: dict[str, Effect] = {
                     "Nm",
                     True,
                     lambda s: (0.05 * s.tau_drive, 3 * s.tau_peak),
-                    lambda s: [0.6 * s.tau_drive, 0.9 * s.tau_drive, 1.3 * s.tau_drive],
+                    lambda s: [0.6 * s.tau_drive, 0.9 * s.tau_drive, 1.3 * s.tau_drive, s.tau_peak],
                 )
             ],
             [("tau_max", (ds.P_TAUMAX,), "set")],

@@ -52,8 +52,16 @@ def params_of(effects: tuple[str, ...], data: Dataset, scales: list[Scales]):
     return out
 
 
+SPRING_OMEGA_H = 1.0
+"""Largest omega x timestep of a fitted transmission spring (omega^2 = k (1 / Jm + 1 / I)): MuJoCo
+integrates the spring explicitly (semi-implicit Euler, stable below 2; at 1 the discrete period is
+within 1 % of the continuous one). The fitting simulator integrates it the same way, so the bound only
+keeps fits away from the unstable edge; 0.5 (the old bound) excluded benchmark truths (a 3-joint
+arm's stiff spring on a light rotor, a Daisy leg's elbow) and left a rigid armature the better fit."""
+
+
 def project(cfg: Config, data: Dataset, scales: list[Scales]) -> None:
-    """Clamp to bounds; keep the transmission spring integrable at the timestep."""
+    """Clamp to bounds; keep the transmission spring integrable at the timestep (SPRING_OMEGA_H)."""
     h = data.timestep
     for j, jn in enumerate(data.joint_names):
         s = scales[j]
@@ -65,7 +73,7 @@ def project(cfg: Config, data: Dataset, scales: list[Scales]) -> None:
         se = cfg.get(jn, {}).get("series_elasticity")
         if se:
             jm = se["rotor_inertia"]
-            kmax = 0.25 / (h * h) / (1.0 / jm + 1.0 / s.inertia)
+            kmax = (SPRING_OMEGA_H / h) ** 2 / (1.0 / jm + 1.0 / s.inertia)
             se["stiffness"] = float(min(se["stiffness"], kmax))
 
 

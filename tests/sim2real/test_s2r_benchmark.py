@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from helom.sim2real.benchmark import EFFECTS, HELDOUT_SEEDS, draw_case, simulate
-from helom.sim2real.benchmark_score import confusion, summary_md, targets
+from helom.sim2real.benchmark_score import confusion, outcome, summary_md, targets
 from helom.sim2real.model_writer import updated_model
 from helom.sim2real.plants import apply_truth, draw_plant
 from helom.sim2real.recording import load_recording, save_recording
@@ -125,3 +125,34 @@ def test_summary_counts_every_case():
     assert (tg["exact"], tg["named_cases"], tg["cut_ok"], tg["clean_named_nothing"]) == (2, 2, 1, 1)
     md = summary_md(results, "t", "note")
     assert "| 2 | pendulum | delay, backlash | delay, armature | **no** |" in md and "**not met**" in md
+
+
+def test_outcome_categories_beside_the_targets():
+    """A short cut is 'truth cannot cut' when the truth's own cut is short too, 'sensitive' when only
+    the whole-recording replay fails (windows from the measured state cut it); the old target still
+    counts both as failures."""
+    base = dict(
+        family="chain2", gap_before=1.0, gap_after=0.5, params=[], seconds=1.0, truth=["torque_limit"]
+    )
+    ok = dict(base, seed=1, named=["torque_limit"], exact=True, cut=0.9, truth_cut=0.95, cut_windowed=0.2)
+    sens = dict(ok, seed=2, cut=-0.2, cut_windowed=0.9)
+    flat = dict(ok, seed=3, cut=0.1, truth_cut=0.08, cut_windowed=0.9)
+    bad = dict(ok, seed=4, cut=0.1, cut_windowed=0.5)
+    wrong = dict(ok, seed=5, named=["backlash"], exact=False)
+    clean = dict(base, seed=6, truth=[], named=[], exact=True, cut=0.0)
+    old = dict(sens, seed=7, cut_windowed=None)  # a result scored before windowed cuts were kept
+    rs = [ok, sens, flat, bad, wrong, clean, old]
+    assert [outcome(r) for r in rs] == [
+        "cut",
+        "sensitive",
+        "truth cannot cut",
+        "not cut",
+        "misnamed",
+        "clean",
+        "not cut",
+    ]
+    tg = targets(rs)
+    assert (tg["named_cases"], tg["cut_ok"]) == (6, 2)  # ok and wrong: the target's definition is unchanged
+    assert tg["outcomes"]["sensitive"] == 1 and sum(tg["outcomes"].values()) == len(rs)
+    md = summary_md(rs, "t", "note")
+    assert "| 2 | chain2 | torque_limit | torque_limit | yes |" in md and "| sensitive |" in md

@@ -11,6 +11,8 @@ import pytest
 from helom.sim2real.benches import pendulum_xml
 from helom.sim2real.chain import ChainError, chains
 from helom.sim2real.dataset import Dataset, Problem, Segment
+from helom.sim2real.effects import LIBRARY, Scales
+from helom.sim2real.fit import SPRING_OMEGA_H, project
 from helom.sim2real.model_writer import updated_model
 from helom.sim2real.plants import _arm_spec, _daisy_spec, _draw_links
 from helom.sim2real.recording import load_recording, save_recording
@@ -170,3 +172,33 @@ def test_chain_errors(models):
         md, ["L1_J1_base", "L1_J2_shoulder", "L1_J3_elbow", "L4_J1_base", "L4_J2_shoulder", "L4_J3_elbow"]
     )
     assert [c.cols for c in legs] == [[0, 1, 2], [3, 4, 5]]  # legs on a fixed base do not couple
+
+
+def test_spring_bound_admits_stiff_transmissions(models, tmp_path):
+    """project() clamps a transmission spring at omega h = SPRING_OMEGA_H (1), not at the old 0.5,
+    which excluded springs that MuJoCo and the fitting simulator integrate alike."""
+    path, joints, center, _ = models["arm2"]
+    _, rec = _recording(tmp_path, path, joints, center, {}, "bound")
+    data = Dataset([rec])
+    scales = data.scales([0])
+    h, jm = data.timestep, 1e-3
+    k_at = [(w / h) ** 2 / (1 / jm + 1 / s.inertia) for w, s in zip((0.8, 1.0), scales, strict=True)]
+    cfg = {
+        joints[0]: {"series_elasticity": {"stiffness": k_at[0], "rotor_inertia": jm}},  # omega h 0.8: kept
+        joints[1]: {"series_elasticity": {"stiffness": 10 * k_at[1], "rotor_inertia": jm}},  # clamped
+    }
+    project(cfg, data, scales)
+    assert SPRING_OMEGA_H == 1.0
+    assert cfg[joints[0]]["series_elasticity"]["stiffness"] == pytest.approx(k_at[0], rel=1e-12)
+    assert cfg[joints[1]]["series_elasticity"]["stiffness"] == pytest.approx(k_at[1], rel=1e-12)
+
+
+def test_torque_limit_starts_reach_the_peak_torque():
+    """The torque-limit fit also starts at the peak nominal torque: a joint whose drive torque (inverse
+    dynamics) is far below its PD torque peak (a yaw joint of a 3-joint arm: 0.15 vs 15 Nm, tuning seed
+    39) otherwise starts deep in saturation, whatever its true limit, and stays there."""
+    s = Scales(1e-3, 10.0, 0.1, 1.0, 15.0, 0.15, 1.0, 2.0, 0.01, 0.002)
+    grid = LIBRARY["torque_limit"].params[0].grid(s)
+    lo, hi = LIBRARY["torque_limit"].params[0].bounds(s)
+    assert max(grid) == pytest.approx(s.tau_peak) and lo <= min(grid) < 0.2
+    assert all(lo <= g <= hi for g in grid)
