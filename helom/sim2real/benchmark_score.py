@@ -48,10 +48,12 @@ def score_with_truth(case: Case, rep: dict, truth_dir: Path, window: float) -> d
     """score() plus what the truth model itself achieves: its held-out gap under the headline's
     replay (`truth_gap`, `truth_cut`) and under the windowed replay (`truth_cut_windowed`)."""
     res = score(case, rep)
-    res["truth_gap"] = truth_gap(case, truth_dir, rep["heldout_gap"]["score"], window)
+    kind = rep["heldout_gap"]["score"]
+    res["truth_gap"] = truth_gap(case, truth_dir, kind, window)
     res["truth_cut"] = _cut(res["gap_before"], res["truth_gap"])
     if res["gap_windowed_before"] is not None:
-        tw = truth_gap(case, truth_dir, "windowed", window)
+        # a windowed headline (whole-robot logs) already replayed the truth on the same windows
+        tw = res["truth_gap"] if kind == "windowed" else truth_gap(case, truth_dir, "windowed", window)
         res["truth_cut_windowed"] = _cut(res["gap_windowed_before"], tw)
     return res
 
