@@ -1,4 +1,4 @@
-<!-- sts3250: kp_firmware 32, Vin 12 V -> kp 25.554 Nm/rad, kv 0.62233 Nm s/rad (mapping in helom/sim2real/benches.py) -->
+<!-- sts3250: kp_firmware 32, Vin 12 V -> kp 25.554 Nm/rad, kv 0.62233 Nm s/rad back-EMF (mapping in helom/sim2real/benches.py) -->
 <mujoco model="bam_sts3250_m1.13_l0.12_kp32_v12">
   <!-- nominal pendulum bench written by helom.sim2real.benches; q = 0 hangs down -->
   <compiler angle="radian" autolimits="true"/>
@@ -14,6 +14,7 @@
     </body>
   </worldbody>
   <actuator>
-    <position name="servo" joint="pendulum" kp="25.554427" kv="0.62232766"/>
+    <position name="servo" joint="pendulum" kp="25.554427" kv="0"/>
+    <velocity name="back_emf" joint="pendulum" kv="0.62232766"/>
   </actuator>
 </mujoco>

@@ -1,4 +1,4 @@
-<!-- xl330: kp_firmware 400, Vin 7.4 V -> kp 1.7715 Nm/rad, kv 0.04821 Nm s/rad (mapping in helom/sim2real/benches.py) -->
+<!-- xl330: kp_firmware 400, Vin 7.4 V -> kp 1.7715 Nm/rad, kv 0.04821 Nm s/rad back-EMF (mapping in helom/sim2real/benches.py) -->
 <mujoco model="bam_xl330_m0.49_l0.1_kp400_v7.4">
   <!-- nominal pendulum bench written by helom.sim2real.benches; q = 0 hangs down -->
   <compiler angle="radian" autolimits="true"/>
@@ -14,6 +14,7 @@
     </body>
   </worldbody>
   <actuator>
-    <position name="servo" joint="pendulum" kp="1.7715438" kv="0.048210041"/>
+    <position name="servo" joint="pendulum" kp="1.7715438" kv="0"/>
+    <velocity name="back_emf" joint="pendulum" kv="0.048210041"/>
   </actuator>
 </mujoco>

@@ -17,6 +17,17 @@ tau_s0 and no-load speed w0 at voltage V0, Kt/R = tau_s0 / V0 and Kt Ke / R = ta
 - Feetech STS3250: Feetech does not publish its loop; assumed PWM (1000 = 100 %) = kp / 4 per tick,
   G = 4096 / (2 pi) / 4 / 1000 = 0.163 per rad (this is an assumption; gain_mismatch measures it).
 
+The back-EMF term is outside the duty cycle's saturation (|u| <= 1): the bench writes it as its own
+velocity actuator (`back_emf`, force -kv qdot: ctrl 0) beside a position actuator with kv = 0, so
+that a torque limit the workflow fits (actuator forcerange, model_writer.py / the fitting
+simulator's P_TAUMAX) clips the drive kp e alone, as the duty cycle saturates, and the saturated
+servo keeps its torque-speed line tau_max - kv qdot (no-load speed tau_max / kv). With kv inside the
+position actuator, forcerange clipped kp e - kv qdot as one: a saturated servo then had no
+torque-speed slope at all and could not reproduce a speed limit (the STS3250 sin_time_square log
+runs at the no-load speed, 7.4-8.1 rad/s). Unsaturated (the nominal model) both forms are the same
+force. Torque off (servo_on 0) zeroes both: the motor is disconnected, no back-EMF braking (the
+STS3250 lift_and_drop free swing decays with about 0.07 Nm s/rad, not the 0.62 of a shorted motor).
+
 Datasheet values used (from the manufacturers' datasheets, quoted from memory, not re-checked here):
 XL330-M288-T stall 0.52 Nm at 5.0 V, no-load 103 rpm at 5.0 V; STS3250 stall 4.9 Nm (50 kg cm)
 at 12 V, no-load 0.133 s / 60 deg at 12 V.
@@ -57,13 +68,28 @@ SERVOS = {
 
 PENDULUM_JOINT = "pendulum"
 PENDULUM_ACTUATOR = "servo"
+BACK_EMF_ACTUATOR = "back_emf"
 
 
 def pendulum_xml(
-    mass: float, length: float, kp: float, kv: float, timestep: float = 0.001, name: str = ""
+    mass: float,
+    length: float,
+    kp: float,
+    kv: float,
+    timestep: float = 0.001,
+    name: str = "",
+    back_emf: bool = False,
 ) -> str:
     """A point mass `mass` at `length` below a horizontal hinge (q = 0 hangs down), driven by an
-    ideal position servo."""
+    ideal position servo. back_emf: kv is the motor's back-EMF, written as its own velocity actuator
+    (module docstring) instead of the position actuator's kv; the same force unsaturated."""
+    if back_emf:
+        acts = (
+            f'<position name="{PENDULUM_ACTUATOR}" joint="{PENDULUM_JOINT}" kp="{kp:.8g}" kv="0"/>\n'
+            f'    <velocity name="{BACK_EMF_ACTUATOR}" joint="{PENDULUM_JOINT}" kv="{kv:.8g}"/>'
+        )
+    else:
+        acts = f'<position name="{PENDULUM_ACTUATOR}" joint="{PENDULUM_JOINT}" kp="{kp:.8g}" kv="{kv:.8g}"/>'
     return f"""<mujoco model="{name or "pendulum_bench"}">
   <!-- nominal pendulum bench written by helom.sim2real.benches; q = 0 hangs down -->
   <compiler angle="radian" autolimits="true"/>
@@ -79,7 +105,7 @@ def pendulum_xml(
     </body>
   </worldbody>
   <actuator>
-    <position name="{PENDULUM_ACTUATOR}" joint="{PENDULUM_JOINT}" kp="{kp:.8g}" kv="{kv:.8g}"/>
+    {acts}
   </actuator>
 </mujoco>
 """
@@ -94,10 +120,10 @@ def bam_bench(
     name = f"bam_{motor}_m{mass:g}_l{length:g}_kp{kp_firmware:g}_v{vin:g}"
     path = Path(bench_dir) / f"{name}.xml"
     path.parent.mkdir(parents=True, exist_ok=True)
-    xml = pendulum_xml(mass, length, kp, kv, name=name)
+    xml = pendulum_xml(mass, length, kp, kv, name=name, back_emf=True)
     header = (
         f"<!-- {motor}: kp_firmware {kp_firmware:g}, Vin {vin:g} V -> kp {kp:.5g} Nm/rad, "
-        f"kv {kv:.5g} Nm s/rad (mapping in helom/sim2real/benches.py) -->\n"
+        f"kv {kv:.5g} Nm s/rad back-EMF (mapping in helom/sim2real/benches.py) -->\n"
     )
     text = header + xml
     if not path.exists() or path.read_text() != text:

@@ -16,10 +16,12 @@
 
 The parametrisations do not overlap: viscous damping lives in one place (joint damping; the servo's
 kv, the back-EMF damping of a voltage-driven servo, is its nominal value and is not rescaled), a
-torque limit is a saturation only (its torque-speed slope is viscous damping), the gain scale scales
-kp only. Stribeck's velocity is bounded well below the data's speeds, so a Stribeck term cannot pose
-as constant (Coulomb) friction; load-dependent friction is bounded (LOAD_FRICTION_MAX) so that it
-cannot pose as a gain scale.
+torque limit is a saturation only (forcerange of each servo actuator; the BAM benches write the
+back-EMF as its own velocity actuator, benches.py, so the limit clips the drive kp e and the
+saturated servo keeps the torque-speed line tau_max - kv qdot; any further slope is viscous
+damping), the gain scale scales kp only. Stribeck's velocity is bounded well below the data's
+speeds, so a Stribeck term cannot pose as constant (Coulomb) friction; load-dependent friction is
+bounded (LOAD_FRICTION_MAX) so that it cannot pose as a gain scale.
 
 The last two are BAM's friction models (Rhoban, "Better Actuator Models"): with coulomb_friction and
 viscous_damping they make BAM's M1 (Coulomb + viscous), M2 (+ Stribeck), M3 (+ load-dependent) and

@@ -15,6 +15,7 @@
   </worldbody>
 
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="54.9645" biasprm="0 -54.9645 -0.622328"/>
+    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="54.9645" biasprm="0 -54.9645"/>
+    <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.622328" biasprm="0 0 -0.622328"/>
   </actuator>
 </mujoco>
