@@ -13,9 +13,11 @@
 | backlash | width (rad), rotor_inertia (kg m^2) | rotor body + fixed tendon, dead-band spring |
 | stribeck_friction | static (Nm), velocity (rad/s) | friction loss + static exp(-(qd/velocity)^2), per step |
 | load_friction | coefficient (-) | friction loss + coefficient x |servo torque|, per step |
+| servo_damping | kd (Nm s/rad) | position actuator `biasprm[2]` (its kv, added) |
 
 The parametrisations do not overlap: viscous damping lives in one place (joint damping; the servo's
-kv, the back-EMF damping of a voltage-driven servo, is its nominal value and is not rescaled), a
+kv, the back-EMF damping of a voltage-driven servo, is its nominal value and is not rescaled;
+servo_damping, below, is offered only where servo-off data tell it from joint damping), a
 torque limit is a saturation only (forcerange of each servo actuator; the BAM benches write the
 back-EMF as its own velocity actuator, benches.py, so the limit clips the drive kp e and the
 saturated servo keeps the torque-speed line tau_max - kv qdot; any further slope is viscous
@@ -23,11 +25,19 @@ damping), the gain scale scales kp only. Stribeck's velocity is bounded well bel
 speeds, so a Stribeck term cannot pose as constant (Coulomb) friction; load-dependent friction is
 bounded (LOAD_FRICTION_MAX) so that it cannot pose as a gain scale.
 
-The last two are BAM's friction models (Rhoban, "Better Actuator Models"): with coulomb_friction and
-viscous_damping they make BAM's M1 (Coulomb + viscous), M2 (+ Stribeck), M3 (+ load-dependent) and
-M4 (both). MuJoCo's friction loss is a constant, so their magnitude is updated before every physics
-step from the joint's velocity and the previous step's servo torque (replay.py; the updated MJCF
-carries the parameters as a custom numeric, model_writer.py).
+servo_damping is the damping of the servo's own controller (a firmware D term, u = kp e - kd qdot
+inside the duty cycle): it acts only while the servo is on (servo_on 1; the replay and the fitting
+simulator zero the servo with the torque off) and saturates with the drive, while viscous_damping is
+the joint's and brakes a torque-off free swing too. With the servo on throughout, the two differ only
+under saturation: servo damping is then viscous damping by another name, which the library must not
+hold twice. So servo_damping is a candidate only when the training recordings hold servo-off samples
+(SERVO_OFF_MIN, `offered`): there the free swing tells the two apart.
+
+stribeck_friction and load_friction are BAM's friction models (Rhoban, "Better Actuator Models"):
+with coulomb_friction and viscous_damping they make BAM's M1 (Coulomb + viscous), M2 (+ Stribeck),
+M3 (+ load-dependent) and M4 (both). MuJoCo's friction loss is a constant, so their magnitude is
+updated before every physics step from the joint's velocity and the previous step's servo torque
+(replay.py; the updated MJCF carries the parameters as a custom numeric, model_writer.py).
 
 Series elasticity and backlash put the servo on a rotor (inertia rotor_inertia, collocated PD, as a
 MuJoCo position actuator acts on its own joint) coupled to the link through a spring; backlash is a
@@ -87,6 +97,7 @@ class Effect:
     ops: list[Op]
     mode: int = 0  # transmission mode it needs (1 spring, 2 backlash)
     doc: str = ""
+    needs_servo_off: bool = False  # a candidate only with servo-off training samples (`offered`)
 
 
 def _g(*xs: float) -> Callable[[Scales], list[float]]:
@@ -239,10 +250,59 @@ LIBRARY: dict[str, Effect] = {
             [("coefficient", (ds.P_KL,), "add")],
             doc="gearbox friction proportional to the transmitted servo torque (BAM M3)",
         ),
+        Effect(
+            "servo_damping",
+            [
+                Param(
+                    "kd",
+                    "Nm s/rad",
+                    True,
+                    lambda s: (1e-6 * s.tau / s.speed, 100 * s.tau / s.speed),
+                    lambda s: [0.03 * s.tau / s.speed, 0.1 * s.tau / s.speed, 0.3 * s.tau / s.speed],
+                )
+            ],
+            [("kd", (ds.P_KVP,), "add")],
+            doc="damping of the servo's controller (firmware D term): on with the servo only, "
+            "saturating with its drive; a candidate only with servo-off training data",
+            needs_servo_off=True,
+        ),
     ]
 }
 EFFECT_NAMES = tuple(LIBRARY)
 FRICTION_EFFECTS = ("coulomb_friction", "stribeck_friction", "load_friction")
+
+SERVO_OFF_MIN = 0.05
+"""Least share of servo-off training samples (servo_on 0, per recorded joint) for servo_damping to be a
+candidate. Without a torque-off motion the data cannot tell servo damping from joint damping
+(viscous_damping, the library's one viscous term): both brake the same motion with the same force
+except where the drive saturates."""
+
+
+def servo_off_share(recs) -> float:
+    """Share of the recordings' samples with the servo off, for the joint with the fewest (0 for
+    recordings without a servo_on signal)."""
+    n = sum(len(r.t) for r in recs)
+    if n == 0:
+        return 0.0
+    off = sum((r.servo_on == 0).sum(axis=0) for r in recs if r.servo_on is not None)
+    return float(np.min(off) / n) if np.ndim(off) else 0.0
+
+
+def offered(names, recs) -> tuple[list[str], dict[str, str]]:
+    """The effects of `names` that are candidates on training recordings `recs`, and why each other
+    one is not ({effect: reason}): servo_damping needs SERVO_OFF_MIN of servo-off samples."""
+    share = servo_off_share(recs)
+    out, why = [], {}
+    for n in names:
+        if LIBRARY[n].needs_servo_off and share < SERVO_OFF_MIN:
+            why[n] = (
+                f"servo-off share of the training data {100 * share:.1f} % < {100 * SERVO_OFF_MIN:g} %: "
+                "indistinguishable from viscous_damping"
+            )
+        else:
+            out.append(n)
+    return out, why
+
 
 FRICTION_IMPEDANCE = 0.999
 """Friction written by a friction effect is made nearly hard (solimpfriction d = 0.999,

@@ -76,6 +76,11 @@ def write_effects(
             g[0] *= v["kp_scale"]
             b[1] *= v["kp_scale"]
             a.gainprm, a.biasprm = g, b
+        elif name == "servo_damping":
+            a = acts[0]  # the position actuator's kv (bias -kv qdot): zeroed with the servo, clipped with it
+            b = np.array(a.biasprm)
+            b[2] -= v["kd"]
+            a.biasprm = b
     st, lf = effects.get("stribeck_friction"), effects.get("load_friction")
     if st or lf:
         data = [st["static"] if st else 0.0, st["velocity"] if st else 1.0, lf["coefficient"] if lf else 0.0]
@@ -194,6 +199,7 @@ MUJOCO_FIELDS = {
     "stiff contact spring",
     "stribeck_friction": f"custom numeric {DYNAMIC_FRICTION_PREFIX}<joint>[0:2]; the replay adds "
     "static exp(-(qd/velocity)^2) to frictionloss before each step",
+    "servo_damping": "position actuator biasprm[2] (its kv) decreased by kd: off with the servo",
     "load_friction": f"custom numeric {DYNAMIC_FRICTION_PREFIX}<joint>[2]; the replay adds "
     "coefficient |servo torque| to frictionloss before each step",
 }

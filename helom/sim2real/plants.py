@@ -250,6 +250,10 @@ def apply_truth(spec: mujoco.MjSpec, model: mujoco.MjModel, joint: str, effects:
             g, b = np.array(act.gainprm), np.array(act.biasprm)
             g[0], b[1] = g[0] * p["kp_scale"], b[1] * p["kp_scale"]
             act.gainprm, act.biasprm = g, b
+        elif name == "servo_damping":  # the servo controller's D term (not drawn by the benchmark)
+            b = np.array(act.biasprm)
+            b[2] -= p["kd"]
+            act.biasprm = b
     st, lf = effects.get("stribeck_friction"), effects.get("load_friction")
     if st or lf:
         dyn[joint] = (

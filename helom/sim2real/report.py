@@ -139,6 +139,8 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         ]
     for n in report["notes"]:
         L.append(f"- note: {n}")
+    for e, why in report["validation"].get("not_offered", {}).items():
+        L.append(f"- not a candidate: `{e}` ({why})")
     L.append("")
     for f in figs:
         L.append(f"![{f}]({f})")

@@ -19,7 +19,8 @@ The criterion, in order:
 3. The named set must explain >= explain_min (50 %) of the nominal validation error; else nothing is
    named and the workflow falls back to the actuator network.
 Effects are non-overlapping by construction (effects.py), so a flexible one cannot stand in for
-another's parameters.
+another's parameters; an effect that is identifiable only on some data (servo_damping: servo-off
+samples, effects.SERVO_OFF_MIN) is a candidate only on such data (effects.offered).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import numpy as np
 from scipy import stats
 
 from helom.sim2real.dataset import Config, Segment
-from helom.sim2real.effects import EFFECT_NAMES
+from helom.sim2real.effects import EFFECT_NAMES, offered
 from helom.sim2real.fit import FitResult, copy_config
 
 
@@ -135,6 +136,8 @@ class Selector:
         self._baseline = False
         self.rounds: list[dict] = []
         self.round1: list[FitResult] = []
+        self.library: list[str] = []
+        self.not_offered: dict[str, str] = {}
 
     def gm(self, sse: np.ndarray) -> np.ndarray:
         """Geometric-mean validation segment MSE (+ eps2) per config."""
@@ -207,6 +210,11 @@ class Selector:
         self.long_nominal = cur_long
         sigma = np.sqrt(self.eps2)
         library = [e for e in EFFECT_NAMES if e in o.effects] if o.effects else list(EFFECT_NAMES)
+        # identifiability: servo_damping only with servo-off training samples (effects.offered)
+        library, self.not_offered = offered(library, [r.rec for r in self.engine.data.recs])
+        for e, why in self.not_offered.items():
+            log(f"{e} is not a candidate: {why}")
+        self.library = library
         for rnd in range(1, o.max_effects + 1):
             if current and np.sqrt(cur_val) <= o.stop_ratio * sigma:
                 log(f"round {rnd}: validation RMSE {np.sqrt(cur_val):.3g} is at the noise floor: stop")

@@ -236,6 +236,8 @@ def run_workflow(
             "explained": float(res["explained"]),
             "explains_well": explains_well,
             "tried_effects": res["tried"],
+            "library": sel.library,
+            "not_offered": sel.not_offered,
             "segments_fit": len(sel.fit_s),
             "segments_val": len(sel.val_s),
             "segment_length": sel.seg_len,

@@ -46,6 +46,8 @@ def _xml(effects: dict[str, dict[str, float]]) -> str:
             act_extra.append(f'forcelimited="true" forcerange="{-p["tau_max"]} {p["tau_max"]}"')
         elif name == "gain_scale":
             kp = KP * p["kp_scale"]
+        elif name == "servo_damping":
+            kv += p["kd"]  # the servo controller's own damping: off with the servo
         elif name in ("series_elasticity", "backlash"):
             jm = p["rotor_inertia"]
             if name == "series_elasticity":
@@ -121,9 +123,11 @@ def excitation(kind: str, rng: np.random.Generator, duration: float) -> np.ndarr
     raise KeyError(kind)
 
 
-def simulate(xml: str, q_cmd: np.ndarray) -> np.ndarray:
-    """The truth model driven by the command (held for CONTROL_DT), sampled at the command times."""
+def simulate(xml: str, q_cmd: np.ndarray, servo_on: np.ndarray | None = None) -> np.ndarray:
+    """The truth model driven by the command (held for CONTROL_DT), sampled at the command times;
+    where servo_on is 0 the servo is unpowered (no force: its gains are zeroed)."""
     m = mujoco.MjModel.from_xml_string(xml)
+    gain, bias = m.actuator_gainprm[0].copy(), m.actuator_biasprm[0].copy()
     d = mujoco.MjData(m)
     jq = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "pendulum")]
     d.qpos[jq] = q_cmd[0]
@@ -138,6 +142,8 @@ def simulate(xml: str, q_cmd: np.ndarray) -> np.ndarray:
     for k in range(len(q_cmd)):
         q[k] = d.qpos[jq]
         d.ctrl[0] = q_cmd[k]
+        if servo_on is not None:
+            m.actuator_gainprm[0], m.actuator_biasprm[0] = gain * servo_on[k], bias * servo_on[k]
         for _ in range(sub):
             mujoco.mj_step(m, d)
     return q

@@ -40,7 +40,10 @@ def test_names_pair_of_hidden_effects(tmp_path):
         mujoco.MjModel.from_xml_path(path)  # the written model loads
     stored = json.loads((tmp_path / "out" / "report.json").read_text())
     assert stored["effects"] == rep["effects"] and (tmp_path / "out" / "report.md").exists()
-    assert {c["added"] for c in stored["candidates"] if c["round"] == 1} == set(EFFECT_NAMES)
+    # every effect but servo_damping, which needs servo-off samples (effects.SERVO_OFF_MIN)
+    round1 = {c["added"] for c in stored["candidates"] if c["round"] == 1}
+    assert round1 == set(EFFECT_NAMES) - {"servo_damping"}
+    assert set(stored["validation"]["not_offered"]) == {"servo_damping"}
     assert all("heldout_rmse" in c for c in stored["candidates"] if c["round"] == 1)
     assert stored["fitting_simulator"] == "warp_chain"
 
