@@ -4,7 +4,8 @@ record of each world's last finished episode (for logs and evaluation).
 `planner_outcome` combines the robot's fall (kernels.rewards.termination with the Controller's
 thresholds), the push task's success and tilt flags (kernels.planner_termination.planner_termination)
 and the Planner's own step counter; `finish_planner_episodes` keeps the outcome code, success
-time, length and reward sums of every episode that just ended. Both launch (nworld,). Every
+time, length, reward sums and final object-target distance and yaw error of every episode that just
+ended. Both launch (nworld,). Every
 parameter is a task constant or a task buffer (none is a MuJoCo model or data field), hence `# In:` /
 `# Out:` in mujoco_warp's grouping.
 """
@@ -86,12 +87,16 @@ def finish_planner_episodes(
     tilt_in: wp.array[int],
     episode_step_in: wp.array[int],
     episode_sum_in: wp.array2d[float],
+    distance_in: wp.array[float],
+    yaw_error_in: wp.array[float],
     # Out:
     last_valid_out: wp.array[float],
     last_outcome_out: wp.array[int],
     last_time_out: wp.array[float],
     last_length_out: wp.array[int],
     last_sum_out: wp.array2d[float],
+    last_distance_out: wp.array[float],
+    last_yaw_error_out: wp.array[float],
 ):
     """Keeps the result of each world's last finished episode (for logs and evaluation); launch (nworld,)."""
     worldid = wp.tid()
@@ -108,5 +113,7 @@ def finish_planner_episodes(
     last_outcome_out[worldid] = outcome
     last_time_out[worldid] = success_time_in[worldid]
     last_length_out[worldid] = episode_step_in[worldid]
+    last_distance_out[worldid] = distance_in[worldid]
+    last_yaw_error_out[worldid] = yaw_error_in[worldid]
     for k in range(episode_sum_in.shape[1]):
         last_sum_out[worldid, k] = episode_sum_in[worldid, k]

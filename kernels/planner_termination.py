@@ -57,6 +57,8 @@ def planner_termination(
     timeout_out: wp.array[int],
     done_out: wp.array[int],
     success_time_out: wp.array[float],
+    distance_out: wp.array[float],
+    yaw_error_out: wp.array[float],
 ):
     """Success / failure of the push task, launch (nworld,).
 
@@ -65,6 +67,7 @@ def planner_termination(
     timeout: episode_step >= max_episode_steps without success (failure; the learner bootstraps);
     done = success | tilt | timeout; success_time = episode_step * dt where success, else -1.
     episode_step counts the control steps taken in the episode, including the current one.
+    distance / yaw_error = |p_obj - p_tar|_xy (m) and theta_z (rad) this step, kept for the logs.
     """
     worldid = wp.tid()
     q = free_quat(qpos_in, worldid, object_qposadr)
@@ -88,6 +91,8 @@ def planner_termination(
     if success != 0:
         t = float(step) * dt
     success_time_out[worldid] = t
+    distance_out[worldid] = d
+    yaw_error_out[worldid] = theta_z
 
 
 def check_shape(owner: str, name: str, arr: wp.array, shape: tuple[int, ...]) -> None:
@@ -97,8 +102,8 @@ def check_shape(owner: str, name: str, arr: wp.array, shape: tuple[int, ...]) ->
 
 
 class PlannerTermination:
-    """Owns `success`, `tilt`, `timeout`, `done` (nworld,) int and `success_time` (nworld,) float
-    buffers (with `*_torch` views) written by `planner_termination`."""
+    """Owns `success`, `tilt`, `timeout`, `done` (nworld,) int and `success_time`, `distance`,
+    `yaw_error` (nworld,) float buffers (with `*_torch` views) written by `planner_termination`."""
 
     def __init__(
         self,
@@ -117,6 +122,8 @@ class PlannerTermination:
         self.timeout = wp.zeros(nworld, dtype=int, device=self.device)
         self.done = wp.zeros(nworld, dtype=int, device=self.device)
         self.success_time = wp.full(nworld, -1.0, dtype=float, device=self.device)
+        self.distance = wp.zeros(nworld, dtype=float, device=self.device)
+        self.yaw_error = wp.zeros(nworld, dtype=float, device=self.device)
         self.success_torch: torch.Tensor = wp.to_torch(self.success)
         self.tilt_torch: torch.Tensor = wp.to_torch(self.tilt)
         self.timeout_torch: torch.Tensor = wp.to_torch(self.timeout)
@@ -141,6 +148,14 @@ class PlannerTermination:
                 target,
                 episode_step,
             ],
-            outputs=[self.success, self.tilt, self.timeout, self.done, self.success_time],
+            outputs=[
+                self.success,
+                self.tilt,
+                self.timeout,
+                self.done,
+                self.success_time,
+                self.distance,
+                self.yaw_error,
+            ],
             device=self.device,
         )

@@ -36,9 +36,31 @@ class _PlainProgress:
         pass
 
 
+def curve_panels(keys: list[str]) -> list[tuple[str, list[str]]]:
+    """(title, metric keys) of each non-empty panel of the training-curve PNG, from the logged `keys`."""
+    panels = [
+        ("reward", [k for k in keys if k.startswith("Train/mean_reward")]),
+        ("episode", ["Train/mean_episode_return", "Train/mean_episode_length"]),
+        ("episode terms", [k for k in keys if k.startswith("Episode/")]),
+        ("losses", [k for k in ("Loss/surrogate", "Loss/value", "Loss/L_smooth") if k in keys]),
+        ("estimator", [k for k in keys if k.startswith("Loss/estimator_")]),
+        ("policy", ["Policy/learning_rate", "Policy/mean_noise_std"]),
+        # the Planner's extras["log"] (helom/envs/planner/stats.py): how the task itself goes
+        ("episode outcomes", [k for k in keys if k.startswith("Log/") and k.endswith("_rate")]),
+        ("curriculum level", [k for k in keys if k.startswith("Log/curriculum_level")]),
+        (
+            "object at episode end",
+            [k for k in ("Log/final_distance_m", "Log/final_yaw_error_rad") if k in keys],
+        ),
+        ("success time (s)", [k for k in ("Log/success_time_s",) if k in keys]),
+    ]
+    return [(t, ks) for t, ks in panels if ks]
+
+
 def plot_training_curves(metrics: list[dict[str, Any]], title: str, path: str | Path) -> Path | None:
-    """Write a PNG of the runner's per-iteration `metrics` (reward, episode, losses, estimator, learning
-    rate); None when there are none or matplotlib is missing."""
+    """Write a PNG of the runner's per-iteration `metrics` (reward per critic group, episode, losses,
+    estimator, learning rate; for the Planner also outcome rates, curriculum levels, the object's final
+    distance and yaw error and the success time); None when there are none or matplotlib is missing."""
     if not metrics:
         return None
     try:
@@ -55,26 +77,18 @@ def plot_training_curves(metrics: list[dict[str, Any]], title: str, path: str | 
     def series(key: str) -> list[float]:
         return [float("nan") if m.get(key) is None else m[key] for m in metrics]
 
-    panels = [
-        ("reward", [k for k in keys if k.startswith("Train/mean_reward")]),
-        ("episode", ["Train/mean_episode_return", "Train/mean_episode_length"]),
-        ("episode terms", [k for k in keys if k.startswith("Episode/")]),
-        ("losses", [k for k in ("Loss/surrogate", "Loss/value", "Loss/L_smooth") if k in keys]),
-        ("estimator", [k for k in keys if k.startswith("Loss/estimator_")]),
-        ("policy", ["Policy/learning_rate", "Policy/mean_noise_std"]),
-    ]
-    panels = [(t, ks) for t, ks in panels if ks]
+    panels = curve_panels(keys)
     ncol = 3
     nrow = math.ceil(len(panels) / ncol)
     fig = Figure(figsize=(5 * ncol, 3.5 * nrow))
     FigureCanvasAgg(fig)
-    for i, (title, ks) in enumerate(panels):
+    for i, (panel, ks) in enumerate(panels):  # not `title`: that is the figure's
         ax = fig.add_subplot(nrow, ncol, i + 1)
         for k in ks:
             ax.plot(its, series(k), label=k.split("/", 1)[-1])
-        if title == "policy":
+        if panel == "policy":
             ax.set_yscale("log")
-        ax.set_title(title)
+        ax.set_title(panel)
         ax.set_xlabel("iteration")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)

@@ -109,9 +109,15 @@ def test_shapes_and_keys(env):
     assert rew.shape == (N, len(REWARD_GROUPS)) and done.shape == (N,) and done.dtype == torch.bool
     assert extras["time_outs"].shape == (N,) and extras["time_outs"].dtype == torch.bool
     assert set(extras["episode"]) == set(PLANNER_REWARD_TERMS)
-    assert {"success_rate", "tilt_rate", "fall_rate", "timeout_rate", "curriculum_level_y"} <= set(
-        extras["log"]
-    )
+    assert {
+        "success_rate",
+        "tilt_rate",
+        "fall_rate",
+        "timeout_rate",
+        "curriculum_level_y",
+        "final_distance_m",
+        "final_yaw_error_rad",
+    } <= set(extras["log"])
     for v in (*obs.values(), rew):
         assert torch.isfinite(v).all()
     torch.testing.assert_close(obs["critic"][:, :81], obs["policy"])
@@ -296,6 +302,7 @@ def test_success_path_and_terminal_reward(env):
         env.set_end_on_success(False)
     assert done[0] and not extras["time_outs"][0]
     assert env.last_outcome_t[0] == OUTCOME_SUCCESS and env.last_time_t[0] == pytest.approx(0.02)
+    assert env.last_distance_t[0] < 0.05 and env.last_yaw_error_t[0] < math.radians(5.0)
     assert env.episode_step_t[0] == 0 and env.reached_t[0] == 0  # reset for the next episode
 
 
@@ -306,7 +313,10 @@ def test_tilt_and_fall_end_the_episode(env):
     xy = _np(qpos[1, oq : oq + 2])
     _teleport_object(env, 1, xy, 0.0, tilt=math.radians(60.0))
     qpos[2, bq + 2] = 0.03  # base on the ground: fallen
+    far = float(np.linalg.norm(xy - _np(env.target_t[1, :2])))
     _, _, done, extras = env.step(torch.zeros(N, 9))
+    assert env.last_distance_t[1] == pytest.approx(far, abs=0.02)  # the episode's end, before the reset
+    assert extras["log"]["final_distance_m"] > 0.0
     assert done[1] and done[2] and not extras["time_outs"][1:3].any()
     assert env.last_outcome_t[1] == OUTCOME_TILT and env.last_outcome_t[2] == OUTCOME_FALL
     assert not done[3]

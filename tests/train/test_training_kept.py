@@ -18,6 +18,8 @@ import pytest
 from training_record import ROOT, RUNS, record
 
 BEFORE = Path(__file__).parent / "data" / "training_before.json"
+LOGGED_SINCE = {"Log/final_distance_m", "Log/final_yaw_error_rad"}
+"""Planner log metrics added after the record (issue 14's curves): new names, no training change."""
 
 
 def _close(a, b) -> bool:
@@ -49,8 +51,8 @@ def test_training_as_before(name):
 
     assert len(now["metrics"]) == len(before["metrics"])
     for it, (m_now, m_before) in enumerate(zip(now["metrics"], before["metrics"], strict=True)):
-        assert set(m_now) == set(m_before), f"iteration {it}: metric names differ"
-        bad = {k: (m_now[k], m_before[k]) for k in m_now if not _close(m_now[k], m_before[k])}
+        assert set(m_now) - LOGGED_SINCE == set(m_before), f"iteration {it}: metric names differ"
+        bad = {k: (m_now[k], m_before[k]) for k in m_before if not _close(m_now[k], m_before[k])}
         assert not bad, f"{name} iteration {it}: now vs before {bad}"
     assert set(now["param_abs_sum"]) == set(before["param_abs_sum"])
     for k, v in now["param_abs_sum"].items():

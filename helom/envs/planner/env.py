@@ -169,6 +169,8 @@ class PlannerEnv:
             self.last_outcome = wp.zeros(n, dtype=int)
             self.last_time = wp.full(n, -1.0, dtype=float)
             self.last_length = wp.zeros(n, dtype=int)
+            self.last_distance = wp.zeros(n, dtype=float)  # object-target distance at the episode's end (m)
+            self.last_yaw_error = wp.zeros(n, dtype=float)  # theta_z there (rad)
             self.disturbed = wp.zeros(n, dtype=int)
             self.object_yaw_out = wp.zeros(n, dtype=float)  # written by object_yaw()
 
@@ -233,6 +235,8 @@ class PlannerEnv:
         self.last_outcome_t = t(self.last_outcome)
         self.last_time_t = t(self.last_time)
         self.last_length_t = t(self.last_length)
+        self.last_distance_t = t(self.last_distance)
+        self.last_yaw_error_t = t(self.last_yaw_error)
         self.last_sum_t = t(self.last_sum)
         self.critic_t = t(self.critic)
         self.obs_dims = {"policy": self.obs.nobs, "critic": self.obs.nobs + self.priv.npriv}
@@ -356,8 +360,18 @@ class PlannerEnv:
                 self.termination.tilt,
                 self.episode_step,
                 self.reward.episode_sum,
+                self.termination.distance,
+                self.termination.yaw_error,
             ],
-            outputs=[self.last_valid, self.last_outcome, self.last_time, self.last_length, self.last_sum],
+            outputs=[
+                self.last_valid,
+                self.last_outcome,
+                self.last_time,
+                self.last_length,
+                self.last_sum,
+                self.last_distance,
+                self.last_yaw_error,
+            ],
         )
         if self.cfg.use_curriculum:
             self.curriculum.update(self.done, self.success2d)
@@ -462,6 +476,8 @@ class PlannerEnv:
         for k, a in planner_state_arrays(self).items():
             if k == "command" and k not in state:  # the old code kept it in the inner Controller's buffer
                 k = "inner.command"
+            if k in ("last_distance", "last_yaw_error") and k not in state:
+                continue  # logs only, not kept by checkpoints before 2026-12-18
             wp.to_torch(a).copy_(state[k])
         self.frozen.history_t.copy_(state["history"])
 

@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 
 def episode_stats(env: PlannerEnv) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
     """Statistics of each world's last finished episode, as device scalars (no host sync):
-    per-second reward terms ("episode") and outcome rates, success time and curriculum levels ("log")."""
+    per-second reward terms ("episode") and outcome rates, success time, the object-target distance and
+    yaw error at the episode's end and curriculum levels ("log")."""
     valid = env.last_valid_t
     count = valid.sum().clamp(min=1.0)
     outcome = env.last_outcome_t
@@ -27,6 +28,8 @@ def episode_stats(env: PlannerEnv) -> tuple[dict[str, torch.Tensor], dict[str, t
         log[f"{name}_rate"] = ((outcome == code).float() * valid).sum() / count
     ok = (outcome == OUTCOME_SUCCESS).float() * valid
     log["success_time_s"] = (env.last_time_t * ok).sum() / ok.sum().clamp(min=1.0)
+    log["final_distance_m"] = (env.last_distance_t * valid).sum() / count
+    log["final_yaw_error_rad"] = (env.last_yaw_error_t * valid).sum() / count
     levels = env.curriculum.level_torch.float()
     log["curriculum_level_y"] = levels[:, 0].mean()
     log["curriculum_level_yaw"] = levels[:, 1].mean()
@@ -64,6 +67,8 @@ def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
         "last_outcome": env.last_outcome,
         "last_time": env.last_time,
         "last_length": env.last_length,
+        "last_distance": env.last_distance,
+        "last_yaw_error": env.last_yaw_error,
         "last_sum": env.last_sum,
         "end_on_success": env.end_on_success_flag,
     }
