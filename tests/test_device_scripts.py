@@ -48,12 +48,42 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
         led["args"] == args and led["device"] and isinstance(led["metrics_last_iteration"]["reward"], float)
     )
 
+    # Landed into a committed run folder (scripts/device/land_run.py); landing twice changes nothing.
+    dest = tmp_path / "assets/ctl"
+    land_run = [
+        sys.executable,
+        str(ROOT / "scripts/device/land_run.py"),
+        str(out / "ctl.tar.gz"),
+        "--dest",
+        str(dest),
+    ]
+    for _ in range(2):
+        r = subprocess.run(land_run, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stdout + r.stderr
+    assert {"model_light.pt", "model.json", "train.log", "ledger.jsonl", "export"} <= {
+        p.name for p in dest.iterdir()
+    }
+    assert len((dest / "ledger.jsonl").read_text().splitlines()) == 1
+    its = [
+        line.split("/")[0] for line in (dest / "train.log").read_text().splitlines() if line.startswith("it ")
+    ]
+    assert its == ["it 1", "it 2"]
+
     # Same NAME again: resumes from the run's newest checkpoint and trains 2 more iterations.
     cmd[-1] = args.replace("--iterations 2", "--iterations 4")
     r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     log = (tmp_path / "runs/ctl/train.log").read_text()
     assert "resumed from" in log and "at iteration 2" in log
+    # The warm machine's log repeats iterations 1-2: only 3-6 are added, with a second ledger line.
+    r = subprocess.run(land_run, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    its = [
+        line.split("/")[0] for line in (dest / "train.log").read_text().splitlines() if line.startswith("it ")
+    ]
+    assert its == [f"it {i}" for i in range(1, 7)]  # --iterations counts on from the resumed one: 2 -> 6
+    ends = [json.loads(x)["iteration_end"] for x in (dest / "ledger.jsonl").read_text().splitlines()]
+    assert ends == [2, 6]
 
     # A bare machine (no run of that NAME) with a light checkpoint carried in: continues from it.
     env2 = {**env, "RUNS_ROOT": str(tmp_path / "runs2"), "RESUME_ROOT": str(tmp_path / "x")}
@@ -64,6 +94,11 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
     log = (tmp_path / "runs2/ctl/train.log").read_text()
     assert "resumed from" in log and "at iteration 2" in log
     assert (tmp_path / "runs2/ctl/model_3.pt").is_file()
+    # Its archive (iteration 5) would rewind the landed run (iteration 6): refused, nothing written.
+    before = (dest / "train.log").read_text()
+    r = subprocess.run(land_run, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "older than" in r.stderr and "iteration 6" in r.stderr
+    assert (dest / "train.log").read_text() == before
 
 
 def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):

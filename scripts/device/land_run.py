@@ -1,0 +1,117 @@
+"""Land a training run that came back from the GPU machine: runs.sh's archive ($OUT/NAME.tar.gz) into
+the committed run folder, so that the next session (any machine) continues it.
+
+    python scripts/device/land_run.py FILES_AT/NAME.tar.gz [--dest assets/checkpoints/NAME]
+
+Copies the light checkpoint (model_light.pt: what `--resume` continues), model.json, train_config.json,
+training_curves.png and export/ (policy.pt, policy.onnx, policy.json) over the folder's; appends the
+archive's train.log lines for iterations the folder's train.log does not hold yet (a warm machine's log
+repeats earlier calls, a bare machine's starts at the carried checkpoint); appends the call's ledger line
+(ledger_entry.json) to ledger.jsonl unless it is there already, so landing twice changes nothing.
+Refuses an archive whose checkpoint is older than the folder's (it would rewind the run), naming both.
+Then prints how the next call carries the checkpoint in (runs.sh reads .device/resume/NAME/model_light.pt).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+_IT = re.compile(r"^it (\d+)/\d+ \|")
+COPIED = ("model_light.pt", "model.json", "train_config.json", "training_curves.png")
+
+
+def checkpoint_iteration(path: Path) -> int:
+    """The iteration a (light) checkpoint was saved at."""
+    import torch
+
+    return int(torch.load(path, map_location="cpu", weights_only=False)["iteration"])
+
+
+def new_log_lines(old: list[str], new: list[str]) -> list[str]:
+    """The lines of `new` after its last iteration line that `old` already holds (all of `new` if none)."""
+    done = max((int(m.group(1)) for m in map(_IT.match, old) if m), default=0)
+    start = 0
+    for i, line in enumerate(new):
+        m = _IT.match(line)
+        if m and int(m.group(1)) <= done:
+            start = i + 1
+    return new[start:]
+
+
+def land(archive: Path, dest: Path) -> dict:
+    """Land `archive` into `dest`; returns what was done (iterations, log lines, ledger)."""
+    name = archive.name.removesuffix(".tar.gz")
+    with tempfile.TemporaryDirectory() as tmp:
+        with tarfile.open(archive) as t:
+            t.extractall(tmp, filter="data")
+        src = Path(tmp) / name
+        if not (src / "model_light.pt").is_file():
+            raise SystemExit(f"{archive}: no {name}/model_light.pt inside (runs.sh's archive of run {name}?)")
+        it_new = checkpoint_iteration(src / "model_light.pt")
+        if (dest / "model_light.pt").is_file():
+            it_old = checkpoint_iteration(dest / "model_light.pt")
+            if it_new < it_old:
+                raise SystemExit(
+                    f"{archive}: checkpoint at iteration {it_new} is older than {dest / 'model_light.pt'} "
+                    f"(iteration {it_old}); not landed"
+                )
+        dest.mkdir(parents=True, exist_ok=True)
+        for f in COPIED:
+            if (src / f).is_file():
+                shutil.copy2(src / f, dest / f)
+        if (src / "export").is_dir() and any((src / "export").iterdir()):
+            (dest / "export").mkdir(exist_ok=True)
+            for f in (src / "export").iterdir():
+                shutil.copy2(f, dest / "export" / f.name)
+        added: list[str] = []
+        if (src / "train.log").is_file():
+            old = (dest / "train.log").read_text().splitlines() if (dest / "train.log").is_file() else []
+            added = new_log_lines(old, (src / "train.log").read_text().splitlines())
+            with (dest / "train.log").open("a") as f:
+                f.writelines(line + "\n" for line in added)
+        ledger = "none in the archive"
+        if (src / "ledger_entry.json").is_file():
+            rec = json.loads((src / "ledger_entry.json").read_text())
+            path = dest / "ledger.jsonl"
+            have = [json.loads(line) for line in path.read_text().splitlines()] if path.is_file() else []
+            key = (rec.get("date"), rec.get("iteration_end"))
+            if any((r.get("date"), r.get("iteration_end")) == key for r in have):
+                ledger = "already there"
+            else:
+                with path.open("a") as f:
+                    f.write(json.dumps(rec, sort_keys=True) + "\n")
+                span = f"{rec.get('iteration_start')}->{rec.get('iteration_end')}"
+                ledger = f"+ {rec.get('date')} {rec.get('device')} it {span}"
+    return {"name": name, "iteration": it_new, "log_lines": len(added), "ledger": ledger}
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("archive", type=Path, help="runs.sh's NAME.tar.gz as it came back")
+    p.add_argument("--dest", type=Path, help="the committed run folder (default assets/checkpoints/NAME)")
+    a = p.parse_args(argv)
+    if not a.archive.is_file():
+        sys.exit(f"scripts/device/land_run.py: {a.archive}: no such archive")
+    name = a.archive.name.removesuffix(".tar.gz")
+    dest = a.dest or ROOT / "assets" / "checkpoints" / name
+    done = land(a.archive, dest)
+    print(
+        f"{dest}: iteration {done['iteration']}, {done['log_lines']} train.log lines added, "
+        f"ledger {done['ledger']}"
+    )
+    print(
+        f"next call continues it: mkdir -p .device/resume/{name} && cp {dest}/model_light.pt "
+        f'.device/resume/{name}/ and carry [".device/resume/{name}", ...]'
+    )
+
+
+if __name__ == "__main__":
+    main()
