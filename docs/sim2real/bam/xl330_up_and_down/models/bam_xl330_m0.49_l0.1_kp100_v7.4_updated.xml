@@ -15,7 +15,8 @@
   </worldbody>
 
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.236962" biasprm="0 -0.236962 -0.04821"/>
+    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.236962" biasprm="0 -0.236962"/>
+    <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
   </actuator>
 
   <custom>
