@@ -30,6 +30,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--iters", type=int, default=d.iters, help="Adam iterations per fit")
     ap.add_argument("--max-effects", type=int, default=d.max_effects)
     ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level")
+    ap.add_argument(
+        "--pair-top",
+        type=int,
+        default=d.pair_top,
+        help="a round with no passing single tries every pair of its this many best singles (0: none)",
+    )
     ap.add_argument("--effects", nargs="*", default=[], help="restrict the library to these effects")
     ap.add_argument(
         "--window",
@@ -47,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         iters=a.iters,
         max_effects=a.max_effects,
         alpha=a.alpha,
+        pair_top=a.pair_top,
         plots=not a.no_plots,
         actuator_net=a.actuator_net,
         window=a.window,

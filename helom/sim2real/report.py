@@ -247,7 +247,7 @@ def _plots(report: dict, out: Path, held, meas, nominal, updated) -> list[str]:
     plt.close(fig)
     files.append("residual_by_regime.png")
 
-    c1 = [c for c in report["candidates"] if c["round"] == 1]
+    c1 = [c for c in report["candidates"] if c["round"] == 1 and c.get("step", "add") == "add"]
     fig, ax = plt.subplots(figsize=(7, 2.8))
     x = np.arange(len(c1))
     ax.bar(x - 0.2, [c["val_rmse"] for c in c1], 0.4, label="validation", color="C1")

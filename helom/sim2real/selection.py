@@ -8,8 +8,14 @@ The criterion, in order:
    with p <= alpha (0.01; one-sided paired t-test on the per-segment log MSE ratios) and keeps
    whole-recording replays of the training data no worse than the current model's (long_tolerance 0;
    floating-base logs skip this: their whole-recording replay drifts whatever the model);
-   among those, the lowest validation MSE x (1 + penalty x parameters) wins. Swap / drop steps follow
-   (an effect found early may stand in for one found later). Selection stops at the noise floor.
+   among those, the lowest validation MSE x (1 + penalty x parameters) wins. Pair step: when no single
+   effect passes a round, every pair of the round's pair_top (3) best singles by validation
+   improvement is fitted on top of the current set and judged by the same criterion against the current
+   model (>= rel_min, p <= alpha, the same penalised score, the same whole-recording check; the
+   reference also refitted from those singles' fits, if that validates better); a passing
+   pair is added as one step (interacting effects, e.g. a stiffer servo and its damping, may help only
+   together). Swap / drop steps follow (an effect found early may stand in for one found later).
+   Selection stops at the noise floor, at max_effects, or when neither a single nor a pair passes.
 2. Held-out operating points. If the training recordings span several operating points (nominal
    models, i.e. servo gains; else signal types, i.e. speeds), every named effect must also pay off on
    operating points its fit has not seen: for each point, the set with and without the effect is
@@ -197,6 +203,49 @@ class Selector:
             )
         return entries, seg_v, val
 
+    def _pairs(self, current, results, entries, rnd, seg_cur):
+        """The pair step of a round in which no single effect passes: the round's `pair_top` best
+        singles by validation improvement, every pair of them fitted on top of the current set (warm
+        start: both singles' fitted values, plus fresh grid starts) and scored against the current
+        model by the same criterion. Returns (results, entries, segment MSEs, validation MSEs) or None."""
+        o = self.opts
+        ok = [k for k, e in enumerate(entries) if np.isfinite(e["val_improvement"])]
+        top = sorted(ok, key=lambda k: -entries[k]["val_improvement"])[: o.pair_top]
+        if len(top) < 2:
+            return None
+        cands, added = [], []
+        for i, a in enumerate(top):
+            for b in top[i + 1 :]:
+                ea, eb = entries[a]["added"], entries[b]["added"]
+                warm = copy_config(results[a].config)
+                for j, c in results[b].config.items():
+                    if eb in c:
+                        warm.setdefault(j, {})[eb] = dict(c[eb])
+                cands.append((current + (ea, eb), warm))
+                added.append(f"{ea} + {eb}")
+        t0 = time.time()
+        # the fair reference: the current set refitted from each of these singles' fits too (a pair's
+        # fit may find a better optimum of the current effects from them; that is no credit to the
+        # pair). It only judges the pairs: with none passing, the current model stays as it was.
+        if current:
+            starts = [(current, restrict(results[k].config, current)) for k in top]
+            base = self.engine.fit(self.pf, starts, self.scales, iters=o.iters, lr=o.lr, keep=1, fresh=False)
+            sse_b, _ = self.engine.refine(self.pv, [b.config for b in base])
+            val_b = self.gm(sse_b)
+            kb = int(np.argmin(val_b))
+            if val_b[kb] < float(np.exp(np.mean(np.log(seg_cur + self.eps2)))):
+                seg_cur = self.pv.segment_mse(sse_b)[kb]
+        self._baseline = False
+        res = self._fit(self.pf, cands)
+        ent, seg_v, val = self._score(res, seg_cur, rnd, "add pair", added)
+        e = min(ent, key=lambda e: e["val_score"])
+        self.log(
+            f"round {rnd}: no single effect passes; best pair +{e['added']} val rmse {e['val_rmse']:.4g} "
+            f"(improvement {100 * e['val_improvement']:.1f} %, p {e['p_value']:.2g}) "
+            f"[{time.time() - t0:.1f} s]"
+        )
+        return res, ent, seg_v, val
+
     def forward(self) -> tuple[tuple[str, ...], Config, float, float]:
         """Step 1; returns (effects, config, nominal validation MSE, final validation MSE)."""
         o, log = self.opts, self.log
@@ -220,7 +269,7 @@ class Selector:
                 log(f"round {rnd}: validation RMSE {np.sqrt(cur_val):.3g} is at the noise floor: stop")
                 break
             cands = [(current + (e,), cur_cfg) for e in library if e not in current]
-            if not cands:
+            if not cands or len(current) >= o.max_effects:
                 break
             if current:  # the current set, refitted as long as the additions: the fair baseline
                 cands = [(current, cur_cfg)] + cands
@@ -240,6 +289,16 @@ class Selector:
                 self.round1 = results
             sig = [k for k, e in enumerate(entries) if e["significant"]]
             best_any = min(range(len(entries)), key=lambda k: entries[k]["val_score"])
+            if not sig and o.pair_top >= 2 and len(current) + 2 <= o.max_effects:
+                # interacting effects: no single one may pass although two together do
+                pairs = self._pairs(current, results, entries, rnd, seg_cur)
+                if pairs is not None:
+                    res_p, ent_p, seg_p, val_p = pairs
+                    self.candidates += ent_p
+                    n0 = len(entries)
+                    results, entries = list(results) + res_p, entries + ent_p
+                    seg_v, val = np.concatenate([seg_v, seg_p]), np.concatenate([val, val_p])
+                    sig = [n0 + k for k, e in enumerate(ent_p) if e["significant"]]
             if not sig:
                 e = entries[best_any]
                 log(

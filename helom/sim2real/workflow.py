@@ -55,6 +55,9 @@ class Options:
     """Adam step on log parameters."""
     max_effects: int = 4
     """Most effects a model may be given."""
+    pair_top: int = 3
+    """When no single effect passes a round, every pair of the round's this many best singles (by
+    validation improvement) is tried as one step, by the same criterion (0 or 1: no pairs)."""
     effects: tuple[str, ...] = ()
     """Restrict the library to these effects (empty: all of effects.EFFECT_NAMES)."""
     long_tolerance: float = 0.0
