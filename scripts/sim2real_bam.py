@@ -88,13 +88,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--splits", nargs="*", default=None)
     ap.add_argument("--iters", type=int, default=Options().iters)
+    ap.add_argument(
+        "--pair-top",
+        type=int,
+        default=Options().pair_top,
+        help="the selection's pair step (docs/sim2real/README.md section 2; default off)",
+    )
     a = ap.parse_args(argv)
     allsp = splits(a.npz)
     names = a.splits or list(allsp)
     a.out.mkdir(parents=True, exist_ok=True)
     res_path = a.out / "results.json"
     results = json.loads(res_path.read_text()) if res_path.is_file() else {}
-    opts = Options(iters=a.iters, plots=True)
+    opts = Options(iters=a.iters, plots=True, pair_top=a.pair_top)
     root = Path(__file__).resolve().parents[1]
     for name in names:
         train, test = allsp[name]

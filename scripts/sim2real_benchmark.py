@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.benchmark import HELDOUT_SEEDS  # noqa: E402
 from helom.sim2real.benchmark_score import load, rescore_case, run_case, summary_md  # noqa: E402
+from helom.sim2real.workflow import Options  # noqa: E402
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -43,6 +44,13 @@ def main(argv: list[str] | None = None) -> int:
         "--rescore",
         action="store_true",
         help="score the cases kept in --work again (new scores of old runs) into OUT/results.jsonl",
+    )
+    ap.add_argument(
+        "--pair-top",
+        type=int,
+        default=Options().pair_top,
+        help="the selection's pair step (docs/sim2real/README.md section 2; default off): a round with "
+        "no passing single tries every pair of its this many best singles",
     )
     a = ap.parse_args(argv)
     seeds = parse_seeds(a.seeds)
@@ -73,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in seeds:
             if s in done:
                 continue
-            r = run_case(s, work, keep=a.keep)
+            r = run_case(s, work, Options(plots=False, pair_top=a.pair_top), keep=a.keep)
             with res_path.open("a") as f:
                 f.write(json.dumps(r) + "\n")
             err = f" {r['error']}" if "error" in r else ""

@@ -55,9 +55,11 @@ class Options:
     """Adam step on log parameters."""
     max_effects: int = 4
     """Most effects a model may be given."""
-    pair_top: int = 3
+    pair_top: int = 0
     """When no single effect passes a round, every pair of the round's this many best singles (by
-    validation improvement) is tried as one step, by the same criterion (0 or 1: no pairs)."""
+    validation improvement) is tried as one step, by the same criterion (0 or 1: no pairs). Off by
+    default until the 20-seed tuning benchmark validates it (docs/sim2real/README.md section 2); 3 is
+    the setting tried so far."""
     effects: tuple[str, ...] = ()
     """Restrict the library to these effects (empty: all of effects.EFFECT_NAMES)."""
     long_tolerance: float = 0.0
