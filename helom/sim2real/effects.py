@@ -100,6 +100,18 @@ class Effect:
     needs_servo_off: bool = False  # a candidate only with servo-off training samples (`offered`)
 
 
+def _damping_param(name: str) -> Param:
+    """A viscous coefficient (Nm s/rad) scaled by the servo's torque over its speed: joint damping
+    (viscous_damping) and the servo loop's kd (servo_damping) share bounds and grid."""
+    return Param(
+        name,
+        "Nm s/rad",
+        True,
+        lambda s: (1e-6 * s.tau / s.speed, 100 * s.tau / s.speed),
+        lambda s: [0.03 * s.tau / s.speed, 0.1 * s.tau / s.speed, 0.3 * s.tau / s.speed],
+    )
+
+
 def _g(*xs: float) -> Callable[[Scales], list[float]]:
     return lambda s: list(xs)
 
@@ -154,15 +166,7 @@ LIBRARY: dict[str, Effect] = {
         ),
         Effect(
             "viscous_damping",
-            [
-                Param(
-                    "damping",
-                    "Nm s/rad",
-                    True,
-                    lambda s: (1e-6 * s.tau / s.speed, 100 * s.tau / s.speed),
-                    lambda s: [0.03 * s.tau / s.speed, 0.1 * s.tau / s.speed, 0.3 * s.tau / s.speed],
-                )
-            ],
+            [_damping_param("damping")],
             [("damping", (ds.P_DAMP,), "add")],
             doc="joint viscous friction (the only viscous term of the library)",
         ),
@@ -252,15 +256,7 @@ LIBRARY: dict[str, Effect] = {
         ),
         Effect(
             "servo_damping",
-            [
-                Param(
-                    "kd",
-                    "Nm s/rad",
-                    True,
-                    lambda s: (1e-6 * s.tau / s.speed, 100 * s.tau / s.speed),
-                    lambda s: [0.03 * s.tau / s.speed, 0.1 * s.tau / s.speed, 0.3 * s.tau / s.speed],
-                )
-            ],
+            [_damping_param("kd")],
             [("kd", (ds.P_KVP,), "add")],
             doc="damping of the servo's controller (firmware D term): on with the servo only, "
             "saturating with its drive; a candidate only with servo-off training data",

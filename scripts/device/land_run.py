@@ -24,15 +24,18 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))  # helom from this checkout, as light_checkpoint.py
 _IT = re.compile(r"^it (\d+)/\d+ \|")
 COPIED = ("model_light.pt", "model.json", "train_config.json", "training_curves.png")
 
 
 def checkpoint_iteration(path: Path) -> int:
-    """The iteration a (light) checkpoint was saved at."""
-    import torch
+    """The iteration a (light) checkpoint was saved at (read without running code from the file)."""
+    from helom.rl.checkpoint_io import load_checkpoint
 
-    return int(torch.load(path, map_location="cpu", weights_only=False)["iteration"])
+    return int(
+        load_checkpoint(path, "a light training checkpoint (scripts/device/light_checkpoint.py)")["iteration"]
+    )
 
 
 def new_log_lines(old: list[str], new: list[str]) -> list[str]:
