@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         "--pair-top",
         type=int,
         default=Options().pair_top,
-        help="the selection's pair step (docs/sim2real/README.md section 2; default off)",
+        help="the selection's pair step (docs/sim2real/README.md section 2; 0: off)",
     )
     a = ap.parse_args(argv)
     allsp = splits(a.npz)

@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         "--pair-top",
         type=int,
         default=Options().pair_top,
-        help="the selection's pair step (docs/sim2real/README.md section 2; default off): a round with "
+        help="the selection's pair step (docs/sim2real/README.md section 2; 0: off): a round with "
         "no passing single tries every pair of its this many best singles",
     )
     a = ap.parse_args(argv)

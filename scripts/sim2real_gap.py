@@ -29,7 +29,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--segment", type=float, default=d.segment, help="fitting segment length, s")
     ap.add_argument("--iters", type=int, default=d.iters, help="Adam iterations per fit")
     ap.add_argument("--max-effects", type=int, default=d.max_effects)
-    ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level")
+    ap.add_argument("--alpha", type=float, default=d.alpha, help="significance level (confirmation)")
+    ap.add_argument(
+        "--screen-alpha",
+        type=float,
+        default=d.screen_alpha,
+        help="forward selection's level when a held-out operating-point test confirms",
+    )
     ap.add_argument(
         "--pair-top",
         type=int,
@@ -53,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         iters=a.iters,
         max_effects=a.max_effects,
         alpha=a.alpha,
+        screen_alpha=a.screen_alpha,
         pair_top=a.pair_top,
         plots=not a.no_plots,
         actuator_net=a.actuator_net,

@@ -205,6 +205,20 @@ def confusion(results: list[dict]) -> tuple[list[str], list[str], np.ndarray]:
     return rows, cols, C
 
 
+def _distinct(results: list[dict]) -> list[float]:
+    """Relative errors of the distinct fitted parameters of the exactly named cases (a parameter row
+    without its effect, name and values counts as its own)."""
+    out = []
+    for r in results:
+        if r["exact"]:
+            seen = {}
+            for k, p in enumerate(r.get("params", [])):
+                key = tuple(p.get(f) for f in ("effect", "param", "truth", "fitted"))
+                seen[key if any(x is not None for x in key) else k] = p["rel_error"]
+            out += list(seen.values())
+    return out
+
+
 def targets(results: list[dict]) -> dict:
     n = len(results)
     exact = sum(r["exact"] for r in results)
@@ -222,6 +236,10 @@ def targets(results: list[dict]) -> dict:
         "clean_named_nothing": sum(not r["named"] for r in clean),
         "params": len(params),
         "params_within_10pct": sum(p["rel_error"] <= PARAM_TOL for p in params),
+        # one fitted value per case, effect and parameter where joints share it (whole-robot logs: joints
+        # with identical actuators share their parameters, which the per-joint count repeats 4-6 times)
+        "params_distinct": len(distinct := _distinct(results)),
+        "params_distinct_within_10pct": sum(e <= PARAM_TOL for e in distinct),
         "errors": sum("error" in r for r in results),
         "outcomes": {o: sum(outcome(r) == o for r in results) for o in OUTCOMES},
     }
@@ -264,6 +282,9 @@ def summary_md(results: list[dict], title: str, seeds_note: str) -> str:
         f"{ok(tg['clean_named_nothing'] == tg['clean_cases'])} |",
         f"| parameters within 10 % (exactly named cases) | {tg['params_within_10pct']} / {tg['params']} | "
         f"{ok(tg['params_within_10pct'] == tg['params'])} |",
+        "",
+        "Parameters counted once where joints share them (whole-robot logs): "
+        f"{tg['params_distinct_within_10pct']} / {tg['params_distinct']} within 10 %.",
         "",
     ]
     oc = ", ".join(f"{o} {n}" for o, n in tg["outcomes"].items())

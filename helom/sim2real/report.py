@@ -87,6 +87,11 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
             for w in report["find"]["worst_windows"]
         ),
     ]
+    alpha = report["options"]["alpha"]
+    a_fwd = v.get("alpha_forward", alpha)  # reports written before screen_alpha have none
+    screen = (
+        f" (a screen: the held-out operating-point test below confirms at {alpha})" if a_fwd > alpha else ""
+    )
     L += [
         "",
         "## Name: candidate effects",
@@ -100,7 +105,7 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         f"geometric mean over segments of segment MSE + noise^2). Score = that MSE x "
         f"(1 + {report['options']['penalty']} x parameters); an effect is added if it improves "
         f"validation MSE by >= {100 * report['options']['rel_min']:.0f} % with p <= "
-        f"{report['options']['alpha']}.",
+        f"{a_fwd}{screen}.",
         "",
         "Each step must also keep whole-recording replays of the training data (column 'train replay') "
         f"within {100 * report['options']['long_tolerance']:.0f} % of the current model's (not checked for "

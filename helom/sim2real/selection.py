@@ -5,13 +5,15 @@ The criterion, in order:
    periods of servo + load, 0.5-2 s); alternate segments fit and validate. Each round fits every
    effect not yet named on top of the current set (and the current set again, as the fair baseline).
    An effect is added if it lowers the geometric-mean validation-segment MSE by >= rel_min (10 %)
-   with p <= alpha (0.01; one-sided paired t-test on the per-segment log MSE ratios) and keeps
+   with p <= alpha (0.01; one-sided paired t-test on the per-segment log MSE ratios; screen_alpha,
+   0.05, when step 2 follows: recordings of several operating points, where step 2 confirms every
+   named effect at alpha) and keeps
    whole-recording replays of the training data no worse than the current model's (long_tolerance 0;
    floating-base logs skip this: their whole-recording replay drifts whatever the model);
    among those, the lowest validation MSE x (1 + penalty x parameters) wins. Pair step: when no single
    effect passes a round, every pair of the round's pair_top (3) best singles by validation
    improvement is fitted on top of the current set and judged by the same criterion against the current
-   model (>= rel_min, p <= alpha, the same penalised score, the same whole-recording check; the
+   model (>= rel_min, the same p threshold, the same penalised score, the same whole-recording check; the
    reference also refitted from those singles' fits, if that validates better); a passing
    pair is added as one step (interacting effects, e.g. a stiffer servo and its damping, may help only
    together). Swap / drop steps follow (an effect found early may stand in for one found later).
@@ -131,6 +133,12 @@ class Selector:
                 "give longer or more recordings"
             )
         self.eps2 = max(sigma, 1e-6) ** 2
+        # forward selection screens at screen_alpha when the held-out operating-point test (step 2,
+        # at alpha) confirms what it names: an effect confined to a few validation segments
+        # cannot reach p <= alpha there, however large (a paired t-test's t is about sqrt(k) for k
+        # consistently improved segments among many unchanged ones)
+        self.axis, self.point_labels = operating_points([r.rec for r in data.recs])
+        self.alpha_forward = opts.alpha if self.axis is None else max(opts.alpha, opts.screen_alpha)
         self.long_tol = np.inf if engine.name == "mujoco" else opts.long_tolerance
         self.pf = engine.problem(self.fit_s, opts.burn_in)
         self.pv = engine.problem(self.val_s, opts.burn_in)
@@ -144,6 +152,9 @@ class Selector:
         self.round1: list[FitResult] = []
         self.library: list[str] = []
         self.not_offered: dict[str, str] = {}
+        # config of every set forward selection held (a set the held-out-point test falls back to is
+        # refitted from it too: a config fitted beside the dropped effect can be biased by it)
+        self.accepted: dict[tuple[str, ...], Config] = {}
 
     def gm(self, sse: np.ndarray) -> np.ndarray:
         """Geometric-mean validation segment MSE (+ eps2) per config."""
@@ -198,7 +209,7 @@ class Selector:
                     "val_score": float(val[k]) * (1 + o.penalty * r.n_params),
                     "val_improvement": rel,
                     "p_value": p,
-                    "significant": bool(rel >= o.rel_min and p <= o.alpha and np.isfinite(val[k])),
+                    "significant": bool(rel >= o.rel_min and p <= self.alpha_forward and np.isfinite(val[k])),
                 }
             )
         return entries, seg_v, val
@@ -328,6 +339,7 @@ class Selector:
             )
             self.rounds.append({"round": rnd, "best": e["added"], "accepted": True})
             current, cur_cfg, seg_cur = results[kb].effects, results[kb].config, seg_v[kb]
+            self.accepted[tuple(sorted(current))] = cur_cfg
             cur_val, cur_score, cur_long = float(val[kb]), e["val_score"], e["train_long_rmse"] ** 2
             for _ in range(2 if len(current) >= 2 else 0):
                 # swap / drop step: an earlier choice may only have stood in for an effect found later
@@ -353,6 +365,7 @@ class Selector:
                 log(f"round {rnd}: {ent_s[ks]['added']} (val rmse {ent_s[ks]['val_rmse']:.4g})")
                 self.rounds.append({"round": rnd, "swap": ent_s[ks]["added"]})
                 current, cur_cfg, seg_cur = res_s[ks].effects, res_s[ks].config, seg_s[ks]
+                self.accepted[tuple(sorted(current))] = cur_cfg
                 cur_val, cur_score = float(val_sw[ks]), ent_s[ks]["val_score"]
                 cur_long = ent_s[ks]["train_long_rmse"] ** 2
                 if len(current) < 2:
@@ -364,7 +377,7 @@ class Selector:
         """Step 2 (module docstring); returns the surviving effects, their config (refitted on all fit
         segments if an effect was dropped) and the report of the test."""
         o, data = self.opts, self.engine.data
-        axis, labels = operating_points([r.rec for r in data.recs])
+        axis, labels = self.axis, self.point_labels
         report = {"axis": axis, "points": sorted(set(labels)), "tests": []}
         if axis is None or not current:
             report["skipped"] = "one operating point" if axis is None else "nothing to test"
@@ -434,16 +447,11 @@ class Selector:
             kept = tuple(x for x in kept if x != worst["effect"])
         report["kept"] = list(kept)
         if kept != tuple(current) and kept:
-            r = self.engine.fit(
-                self.pf,
-                [(kept, restrict(cfg, kept))],
-                self.scales,
-                iters=o.iters,
-                lr=o.lr,
-                keep=1,
-                fresh=False,
-            )
-            cfg = r[0].config
+            starts = [(kept, restrict(cfg, kept))]
+            if tuple(sorted(kept)) in self.accepted:
+                starts.append((kept, copy_config(self.accepted[tuple(sorted(kept))])))
+            r = self.engine.fit(self.pf, starts, self.scales, iters=o.iters, lr=o.lr, keep=1, fresh=False)
+            cfg = min(r, key=lambda x: x.fit_objective).config
             self.cur_long = self.long_mse(cfg)
         elif not kept:
             cfg = {}

@@ -55,11 +55,10 @@ class Options:
     """Adam step on log parameters."""
     max_effects: int = 4
     """Most effects a model may be given."""
-    pair_top: int = 0
+    pair_top: int = 3
     """When no single effect passes a round, every pair of the round's this many best singles (by
-    validation improvement) is tried as one step, by the same criterion (0 or 1: no pairs). Off by
-    default until the 20-seed tuning benchmark validates it (docs/sim2real/README.md section 2); 3 is
-    the setting tried so far."""
+    validation improvement) is tried as one step, by the same criterion (0 or 1: no pairs). On since
+    the 20-seed tuning benchmark of 2026-12-18 (docs/sim2real/README.md section 2)."""
     effects: tuple[str, ...] = ()
     """Restrict the library to these effects (empty: all of effects.EFFECT_NAMES)."""
     long_tolerance: float = 0.0
@@ -72,7 +71,14 @@ class Options:
     rel_min: float = 0.10
     """Least relative improvement of geometric-mean segment MSE for an effect to count."""
     alpha: float = 0.01
-    """Significance level of the one-sided paired t-tests."""
+    """Significance level of the one-sided paired t-tests (the held-out operating-point test; forward
+    selection too when the recordings hold one operating point)."""
+    screen_alpha: float = 0.05
+    """Significance level of forward selection when a held-out operating-point test follows it (the
+    recordings span several gains or signal types): there the operating-point test, at `alpha`, is
+    the confirmation. An effect that acts on a few segments only (a torque limit that binds on some)
+    cannot reach p <= 0.01 on 20-32 validation segments whatever its size; it can on the pooled
+    segments of every held-out point."""
     penalty: float = 0.05
     """Relative score penalty per fitted parameter (parsimony among equals)."""
     explain_min: float = 0.5
@@ -104,6 +110,16 @@ def check_options(opts: Options) -> None:
     w = opts.window
     if isinstance(w, bool) or not isinstance(w, int | float) or not np.isfinite(w) or w <= 0:
         raise OptionError("window", w, "expected a positive number of seconds")
+    for name in ("alpha", "screen_alpha"):
+        v = getattr(opts, name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 1:
+            raise OptionError(name, v, "expected a significance level in (0, 1)")
+    if opts.screen_alpha < opts.alpha:
+        raise OptionError(
+            "screen_alpha",
+            opts.screen_alpha,
+            f"below alpha {opts.alpha}: the screen may not be stricter than the confirmation",
+        )
     bad = [e for e in opts.effects if e not in EFFECT_NAMES]
     if bad:
         raise OptionError(
@@ -242,6 +258,7 @@ def run_workflow(
             "explains_well": explains_well,
             "tried_effects": res["tried"],
             "library": sel.library,
+            "alpha_forward": sel.alpha_forward,
             "not_offered": sel.not_offered,
             "segments_fit": len(sel.fit_s),
             "segments_val": len(sel.val_s),

@@ -156,3 +156,42 @@ def test_outcome_categories_beside_the_targets():
     assert tg["outcomes"]["sensitive"] == 1 and sum(tg["outcomes"].values()) == len(rs)
     md = summary_md(rs, "t", "note")
     assert "| 2 | chain2 | torque_limit | torque_limit | yes |" in md and "| sensitive |" in md
+
+
+def test_shared_parameters_counted_once_beside_per_joint():
+    """Whole-robot fits share one value among joints with identical actuators: the per-joint count (the
+    target's definition, unchanged) repeats it, the distinct count takes it once; misnamed cases count
+    in neither."""
+    p = lambda j, fitted, truth=1.0: dict(  # noqa: E731
+        joint=j,
+        effect="coulomb_friction",
+        param="friction",
+        truth=truth,
+        fitted=fitted,
+        rel_error=abs(fitted - truth) / truth,
+    )
+    base = dict(family="whole_robot", gap_before=1.0, gap_after=0.1, cut=0.9, seconds=1.0)
+    shared = dict(
+        base,
+        seed=1,
+        truth=["coulomb_friction"],
+        named=["coulomb_friction"],
+        exact=True,
+        params=[p(f"L{k}", 1.2) for k in range(6)],
+    )
+    own = dict(
+        base,
+        seed=2,
+        family="chain2",
+        truth=["coulomb_friction"],
+        named=["coulomb_friction"],
+        exact=True,
+        params=[p("j0", 1.05), p("j1", 1.5, truth=2.0)],
+    )
+    wrong = dict(base, seed=3, truth=["delay"], named=["armature"], exact=False, params=[p("j0", 9.0)])
+    tg = targets([shared, own, wrong])
+    assert (tg["params"], tg["params_within_10pct"]) == (8, 1)
+    assert (tg["params_distinct"], tg["params_distinct_within_10pct"]) == (3, 1)
+    assert "counted once where joints share them (whole-robot logs): 1 / 3 within 10 %" in summary_md(
+        [shared, own, wrong], "t", "note"
+    )

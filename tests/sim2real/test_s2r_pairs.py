@@ -50,7 +50,8 @@ TRUTH = {"gain_scale": {"kp_scale": KP_SCALE}, "armature": {"armature": ARMATURE
 
 
 def test_pair_named_where_no_single_passes(tmp_path):
-    rep = _run(tmp_path, TRUTH, pair_top=3)
+    assert Options().pair_top == 3  # on by default
+    rep = _run(tmp_path, TRUTH)
     singles = [c for c in rep["candidates"] if c["round"] == 1 and c["step"] == "add"]
     pairs = [c for c in rep["candidates"] if c["round"] == 1 and c["step"] == "add pair"]
     assert {c["added"] for c in singles} == set(LIBRARY)
@@ -68,14 +69,13 @@ def test_pair_named_where_no_single_passes(tmp_path):
     # the report's candidates table labels the pair step
     assert "| 1 | add pair " in (tmp_path / "out" / "report.md").read_text()
 
-    # without the pair step (the default until the tuning benchmark validates it) the same data name
-    # nothing: the forward-selection weakness it fixes
-    off = _run(tmp_path / "off", TRUTH)
+    # without the pair step the same data name nothing: the forward-selection weakness it fixes
+    off = _run(tmp_path / "off", TRUTH, pair_top=0)
     assert off["effects"] == [] and not [c for c in off["candidates"] if c["step"] == "add pair"]
 
 
 def test_clean_recording_names_nothing_with_pairs(tmp_path):
-    rep = _run(tmp_path, {}, pair_top=3)
+    rep = _run(tmp_path, {})
     assert rep["effects"] == [], rep["effects"]
     pairs = [c for c in rep["candidates"] if c["step"] == "add pair"]
     assert pairs and not any(c["significant"] for c in pairs), pairs

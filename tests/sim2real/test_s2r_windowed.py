@@ -100,6 +100,21 @@ def test_bad_window_raises_naming_it(bench_case, tmp_path, bad):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(alpha=0.0), r"option alpha \(--alpha\) = 0.0: expected a significance level"),
+        (dict(screen_alpha=1.5), r"option screen_alpha \(--screen-alpha\) = 1.5: expected"),
+        (dict(alpha=0.05, screen_alpha=0.01), r"option screen_alpha .*below alpha 0.05"),
+    ],
+)
+def test_bad_significance_levels_raise_naming_them(bench_case, tmp_path, kw, match):
+    train, test = bench_case
+    with pytest.raises(OptionError, match=match):
+        run_workflow(train, tmp_path / "out", test, Options(plots=False, **kw), **QUIET)
+    assert not (tmp_path / "out").exists()
+
+
 def test_window_under_min_samples_raises(bench_case, tmp_path):
     train, test = bench_case
     short = (MIN_WINDOW_SAMPLES - 2) * 0.01  # 10 ms samples

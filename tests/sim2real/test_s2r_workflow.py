@@ -46,6 +46,9 @@ def test_names_pair_of_hidden_effects(tmp_path):
     assert set(stored["validation"]["not_offered"]) == {"servo_damping"}
     assert all("heldout_rmse" in c for c in stored["candidates"] if c["round"] == 1)
     assert stored["fitting_simulator"] == "warp_chain"
+    # one operating point: no held-out-point test follows, so forward selection decides at alpha
+    assert stored["operating_points"]["axis"] is None
+    assert stored["validation"]["alpha_forward"] == Options().alpha
 
 
 def test_clean_data_names_nothing(tmp_path):
@@ -71,3 +74,5 @@ def test_two_joint_arm_coulomb(tmp_path):
         assert fr[j] == pytest.approx(v["coulomb_friction"]["friction"], rel=0.1), (j, fr[j], v)
     ops = rep["operating_points"]
     assert ops["axis"] == "model" and ops["kept"] == ["coulomb_friction"], ops
+    # two servo gains: forward selection screens at screen_alpha, the held-out-point test confirms
+    assert rep["validation"]["alpha_forward"] == opts.screen_alpha > opts.alpha
