@@ -6,16 +6,31 @@
 
   <worldbody>
     <body name="arm">
-      <joint name="pendulum" axis="0 1 0"/>
+      <joint name="pendulum" solreffriction="0.002" solimpfriction="0.999 0.999" axis="0 1 0"/>
       <geom size="0.005 0.05" pos="0 0 -0.05" type="capsule" contype="0" conaffinity="0" mass="0"/>
       <body name="mass" pos="0 0 -0.1">
         <inertial pos="0 0 0" mass="0.49" diaginertia="1e-07 1e-07 1e-07"/>
       </body>
     </body>
+    <body name="pendulum_rotor">
+      <inertial pos="1e-09 1e-09 1e-09" mass="1e-13" diaginertia="1e-13 1e-13 1e-13"/>
+      <joint name="pendulum_rotor" armature="0.00153462" axis="0 1 0"/>
+    </body>
   </worldbody>
 
+  <tendon>
+    <fixed name="pendulum_transmission" stiffness="235.658" springlength="0">
+      <joint joint="pendulum" coef="1"/>
+      <joint joint="pendulum_rotor" coef="-1"/>
+    </fixed>
+  </tendon>
+
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.348258" biasprm="0 -0.348258"/>
-    <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
+    <general name="servo" joint="pendulum_rotor" input="pos" biastype="affine" gainprm="0.413823" biasprm="0 -0.413823"/>
+    <general name="back_emf" joint="pendulum_rotor" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
   </actuator>
+
+  <custom>
+    <numeric name="sim2real_friction:pendulum" size="3" data="0 1 0.3"/>
+  </custom>
 </mujoco>

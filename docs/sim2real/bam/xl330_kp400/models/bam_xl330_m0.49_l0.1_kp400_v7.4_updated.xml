@@ -15,7 +15,7 @@
   </worldbody>
 
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.686723" biasprm="0 -0.686723"/>
+    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.686725" biasprm="0 -0.686725"/>
     <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
   </actuator>
 </mujoco>
