@@ -448,8 +448,9 @@ class Selector:
         report["kept"] = list(kept)
         if kept != tuple(current) and kept:
             starts = [(kept, restrict(cfg, kept))]
-            if tuple(sorted(kept)) in self.accepted:
-                starts.append((kept, copy_config(self.accepted[tuple(sorted(kept))])))
+            held = self.accepted.get(tuple(sorted(kept)))
+            if held is not None:
+                starts.append((kept, copy_config(held)))
             r = self.engine.fit(self.pf, starts, self.scales, iters=o.iters, lr=o.lr, keep=1, fresh=False)
             cfg = min(r, key=lambda x: x.fit_objective).config
             self.cur_long = self.long_mse(cfg)
