@@ -42,6 +42,11 @@ def main(argv: list[str] | None = None) -> int:
         default=d.pair_top,
         help="a round with no passing single tries every pair of its this many best singles (0: none)",
     )
+    ap.add_argument(
+        "--no-resume",
+        action="store_true",
+        help="do not resume forward selection after the held-out operating-point test drops an effect",
+    )
     ap.add_argument("--effects", nargs="*", default=[], help="restrict the library to these effects")
     ap.add_argument(
         "--window",
@@ -61,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         alpha=a.alpha,
         screen_alpha=a.screen_alpha,
         pair_top=a.pair_top,
+        resume=not a.no_resume,
         plots=not a.no_plots,
         actuator_net=a.actuator_net,
         window=a.window,

@@ -100,6 +100,20 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
     assert r.returncode != 0 and "older than" in r.stderr and "iteration 6" in r.stderr
     assert (dest / "train.log").read_text() == before
 
+    # A bare machine with nothing carried: continues the committed (landed) run, iteration 6.
+    env3 = {
+        **env,
+        "RUNS_ROOT": str(tmp_path / "runs3"),
+        "RESUME_ROOT": str(tmp_path / "none"),
+        "LANDED_ROOT": str(tmp_path / "assets"),
+    }
+    cmd[-1] = args.replace("--iterations 2", "--iterations 1")
+    r = subprocess.run(cmd, cwd=ROOT, env=env3, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"ctl: continues {dest / 'model_light.pt'}" in r.stdout
+    assert (tmp_path / "runs3/ctl/model_7.pt").is_file()
+    assert not (dest / "export/policy.onnx").exists()  # runs in progress land without their ONNX twin
+
 
 def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
     src, dst, out = tmp_path / "src", tmp_path / "cache", tmp_path / "out"
@@ -128,3 +142,110 @@ def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
     env["WARP_CACHE_MAX_BYTES"] = "10"
     r = subprocess.run(["bash", "-c", script], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "not returned" in r.stdout and not (out / "warp_cache.tar.gz").exists()
+
+
+def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(tmp_path):
+    """ctrl_axes_p has no checkpoint of its own: it starts from ctrl_axes's committed light checkpoint;
+    once it has one (warm run, carried or committed), the parent is not copied again."""
+    dev = tmp_path / "scripts/device"
+    dev.mkdir(parents=True)
+    (dev / "controllers.sh").write_text((ROOT / "scripts/device/controllers.sh").read_text())
+    (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
+    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')  # records what would train
+    parent = tmp_path / "assets/checkpoints/ctrl_axes"
+    parent.mkdir(parents=True)
+    (parent / "model_light.pt").write_bytes(b"parent")
+    out = tmp_path / "out"
+    out.mkdir()
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "VARIANTS": "ctrl_axes_p"}
+    cmd = ["bash", "scripts/device/controllers.sh"]
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    seed = tmp_path / ".device/resume/ctrl_axes_p/model_light.pt"
+    assert seed.read_bytes() == b"parent" and "starts from ctrl_axes's committed checkpoint" in r.stdout
+    args = (out / "runs_args").read_text().splitlines()
+    assert args[0] == "ctrl_axes_p" and "--env rewards.sigma_p=0.005" in args[1]
+    # a warm run of its own: the parent is not copied again
+    seed.unlink()
+    (tmp_path / "runs/ctrl_axes_p").mkdir(parents=True)
+    (tmp_path / "runs/ctrl_axes_p/model_1100.pt").write_bytes(b"own")
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and not seed.exists() and "starts from" not in r.stdout
+    # EVAL=1: each trained policy's Table II in one archive, copied where planners.sh picks from
+    (tmp_path / "runs/ctrl_axes_p/export").mkdir()
+    (tmp_path / "runs/ctrl_axes_p/export/policy.pt").write_bytes(b"policy")
+    stub = "import sys\nopen(sys.argv[sys.argv.index('--out') + 1], 'w').write('{}')\n"
+    (tmp_path / "scripts/eval_tracking.py").write_text(stub)
+    env.update(
+        EVAL="1",
+        EVALS_ROOT=str(tmp_path / "evals"),
+        PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}",
+    )
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    with tarfile.open(out / "controller_evals.tar.gz") as t:
+        assert "evals/eval_ctrl_axes_p.json" in t.getnames()
+    assert (tmp_path / "runs/eval_tracking_ctrl_axes_p.json").read_text() == "{}"
+    env["VARIANTS"] = "ctrl_nope"
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unknown variant ctrl_nope" in r.stdout
+
+
+def _stub_device_tree(tmp_path, script):
+    """A tree with `script` and stubs for env.sh and runs.sh (runs.sh records the runs it was given)."""
+    dev = tmp_path / "scripts/device"
+    dev.mkdir(parents=True)
+    (dev / script).write_text((ROOT / "scripts/device" / script).read_text())
+    (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
+    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    return out
+
+
+def _committed_controller(tmp_path, name, foot_y_error, light=True):
+    d = tmp_path / "assets/checkpoints" / name
+    (d / "export").mkdir(parents=True)
+    (d / "export/policy.pt").write_bytes(b"policy")
+    rows = [{"mean_abs": 0.01, "paper_mean_abs": 0.035}, {"mean_abs": foot_y_error, "paper_mean_abs": 0.01}]
+    per_axis = [{"mean_abs": 0.02, "paper_mean_abs": 0.035}]
+    (d / "eval_peraxis_nominal.json").write_text(json.dumps({"rows": rows, "per_axis_rows": per_axis}))
+    if light:
+        (d / "model_light.pt").write_bytes(b"light")
+        args = "--num-envs 4096 --env rewards.sigma_p=0.005 --env commands.stand_prob=0.1"
+        (d / "ledger.jsonl").write_text(
+            json.dumps({"args": "old"}) + "\n" + json.dumps({"args": args}) + "\n"
+        )
+
+
+def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_alone(tmp_path):
+    out = _stub_device_tree(tmp_path, "planners.sh")
+    _committed_controller(tmp_path, "ctrl_a", foot_y_error=0.066)  # worst row 6.6x the paper's
+    _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)  # worst row 1.2x
+    env = {**os.environ, "OUT": str(out), "ACNET": "net.npz", "RUNS_ROOT": str(tmp_path / "runs")}
+    env.update(EVAL_S="5", EVAL_ROBUST_S="5", EVAL_IRREGULAR_S="5")
+    r = subprocess.run(
+        ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    assert "controller for the planners: assets/checkpoints/ctrl_b/export/policy.pt" in r.stdout, (
+        r.stdout + r.stderr
+    )
+    assert "worst row at 6.60x" in r.stderr and "worst row at 1.20x" in r.stderr
+    args = (out / "runs_args").read_text().splitlines()
+    assert args[0::2] == ["planner", "acnet_walking", "acnet_all"]
+    assert (
+        "--num-envs 16384" in args[1] and "--controller assets/checkpoints/ctrl_b/export/policy.pt" in args[1]
+    )
+    # the actuator-network controllers continue the committed light checkpoint with its --env overrides
+    assert (
+        "--env rewards.sigma_p=0.005 --env commands.stand_prob=0.1" in args[3]
+        and "--acnet-joints walking" in args[3]
+    )
+    env["PLANNERS"] = "planner planner_no_curriculum"
+    env.pop("ACNET")
+    r = subprocess.run(
+        ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    args = (out / "runs_args").read_text().splitlines()
+    assert args[0::2] == ["planner", "planner_no_curriculum"] and "--num-envs 2048" in args[1]
+    assert "--no-curriculum" in args[3]

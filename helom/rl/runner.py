@@ -29,6 +29,16 @@ def _finite_or_nan(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
+_CONSOLE_OUTCOMES = (
+    ("Log/success_rate", "success"),
+    ("Log/final_distance_m", "dist_m"),
+    ("Log/final_yaw_error_rad", "yaw_err"),
+    ("Log/curriculum_level_y", "level_y"),
+    ("Log/curriculum_level_yaw", "level_yaw"),
+)
+"""(metric key, console name) pairs shown on an iteration's line when the env logs them."""
+
+
 class OnPolicyRunner:
     """Collects rollouts from a `VecEnv`, updates PPO (+ estimator), logs, checkpoints and exports.
 
@@ -319,6 +329,11 @@ class OnPolicyRunner:
             parts.append(f"L_smooth {f('Loss/L_smooth')}")
         if "Loss/estimator_vel" in rec:
             parts.append(f"est_vel {f('Loss/estimator_vel')}")
+        # task outcomes an env logs (the Planner's): on the console line, so that a run's ledger
+        # (scripts/device/ledger.py reads these lines) carries them
+        for key, name in _CONSOLE_OUTCOMES:
+            if key in rec:
+                parts.append(f"{name} {f(key, '.3g')}")
         if rec.get("Train/nonfinite_worlds"):
             parts.append(f"NaN/Inf worlds {f('Train/nonfinite_worlds', '.0f')}")
         parts += [f"lr {f('Policy/learning_rate', '.2e')}", f"{f('Perf/steps_per_s', '.0f')} steps/s"]

@@ -138,7 +138,14 @@ def score(case: Case, rep: dict) -> dict:
             if e not in cfg:
                 continue
             for p, truth in ps.items():
-                fitted = cfg[e][p] if not isinstance(cfg[e][p], dict) else cfg[e][p][j]
+                # a parameter two named effects share is reported once, under its owner (backlash's
+                # rotor_inertia under series_elasticity when both are named: effects.py)
+                owner = cfg[e] if p in cfg[e] else next((c for c in cfg.values() if p in c), None)
+                if owner is None:
+                    raise KeyError(
+                        f"benchmark_score.score: {e}.{p} is in neither the report's {e} nor any other effect"
+                    )
+                fitted = owner[p] if not isinstance(owner[p], dict) else owner[p][j]
                 params.append(
                     {
                         "joint": j,

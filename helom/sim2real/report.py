@@ -175,6 +175,11 @@ def _operating_point_lines(report: dict) -> list[str]:
                 f"| {' + '.join(t['set'])} | {t['rmse']:.4g} | {e['effect']} | "
                 f"{100 * e['improvement']:.1f} % | {e['p_value']:.2g} | {stays} |"
             )
+    for r in op.get("resumed", []):  # reports written before the resume step have none
+        L.append(
+            f"\nForward selection resumed from {' + '.join(r['from']) or 'nothing'} without "
+            f"{', '.join(r['without'])}: {' + '.join(r['named']) or 'nothing'}."
+        )
     return L
 
 

@@ -23,7 +23,10 @@ The criterion, in order:
    operating points its fit has not seen: for each point, the set with and without the effect is
    refitted on the other points and scored on all of that point's segments; an effect stays only if
    removing it worsens the pooled held-out-point segment MSE by >= rel_min with p <= alpha (same
-   test). The weakest failing effect is dropped and the rest re-tested, until all pass.
+   test). The weakest failing effect is dropped and the rest re-tested, until all pass. Forward
+   selection then resumes from what stays with the dropped effects out of the library (resume, on):
+   a round picks one of its passing candidates, and the one it picked may have hidden another that
+   holds on unseen points; whatever it adds is tested the same way, until nothing is dropped.
 3. The named set must explain >= explain_min (50 %) of the nominal validation error; else nothing is
    named and the workflow falls back to the actuator network.
 Effects are non-overlapping by construction (effects.py), so a flexible one cannot stand in for
@@ -155,6 +158,7 @@ class Selector:
         # config of every set forward selection held (a set the held-out-point test falls back to is
         # refitted from it too: a config fitted beside the dropped effect can be biased by it)
         self.accepted: dict[tuple[str, ...], Config] = {}
+        self.kept_fit: FitResult | None = None  # the refit of the set step 2 fell back to
 
     def gm(self, sse: np.ndarray) -> np.ndarray:
         """Geometric-mean validation segment MSE (+ eps2) per config."""
@@ -257,25 +261,41 @@ class Selector:
         )
         return res, ent, seg_v, val
 
-    def forward(self) -> tuple[tuple[str, ...], Config, float, float]:
-        """Step 1; returns (effects, config, nominal validation MSE, final validation MSE)."""
+    def forward(
+        self, start: FitResult | None = None, banned: tuple[str, ...] = ()
+    ) -> tuple[tuple[str, ...], Config, float, float]:
+        """Step 1; returns (effects, config, nominal validation MSE, final validation MSE). `start`:
+        resume from this fitted set (after step 2 dropped an effect) with the `banned` effects left
+        out of the library; rounds are numbered on from the earlier pass."""
         o, log = self.opts, self.log
         sse0, _ = self.engine.refine(self.pv, [{}])
-        seg_cur = self.pv.segment_mse(sse0)[0]
         val_nominal = float(self.gm(sse0)[0])
-        current: tuple[str, ...] = ()
-        cur_cfg: Config = {}
-        cur_val, cur_score = val_nominal, val_nominal
-        cur_long = self.long_mse({})
-        self.long_nominal = cur_long
+        if start is None:
+            library = [e for e in EFFECT_NAMES if e in o.effects] if o.effects else list(EFFECT_NAMES)
+            # identifiability: servo_damping only with servo-off training samples (effects.offered)
+            library, self.not_offered = offered(library, [r.rec for r in self.engine.data.recs])
+            for e, why in self.not_offered.items():
+                log(f"{e} is not a candidate: {why}")
+            self.library = library
+            self.long_nominal = self.long_mse({})
+            current: tuple[str, ...] = ()
+            cur_cfg: Config = {}
+            seg_cur, cur_val, cur_long, n_cur = (
+                self.pv.segment_mse(sse0)[0],
+                val_nominal,
+                self.long_nominal,
+                0,
+            )
+        else:
+            current, cur_cfg, n_cur = tuple(start.effects), start.config, start.n_params
+            sse_s, _ = self.engine.refine(self.pv, [cur_cfg])
+            seg_cur, cur_val = self.pv.segment_mse(sse_s)[0], float(self.gm(sse_s)[0])
+            cur_long = self.long_mse(cur_cfg)
+        cur_score = cur_val * (1 + o.penalty * n_cur)
+        library = [e for e in self.library if e not in banned]
         sigma = np.sqrt(self.eps2)
-        library = [e for e in EFFECT_NAMES if e in o.effects] if o.effects else list(EFFECT_NAMES)
-        # identifiability: servo_damping only with servo-off training samples (effects.offered)
-        library, self.not_offered = offered(library, [r.rec for r in self.engine.data.recs])
-        for e, why in self.not_offered.items():
-            log(f"{e} is not a candidate: {why}")
-        self.library = library
-        for rnd in range(1, o.max_effects + 1):
+        rnd0 = max((r["round"] for r in self.rounds), default=0)
+        for rnd in range(rnd0 + 1, rnd0 + o.max_effects + 1):
             if current and np.sqrt(cur_val) <= o.stop_ratio * sigma:
                 log(f"round {rnd}: validation RMSE {np.sqrt(cur_val):.3g} is at the noise floor: stop")
                 break
@@ -452,18 +472,40 @@ class Selector:
             if held is not None:
                 starts.append((kept, copy_config(held)))
             r = self.engine.fit(self.pf, starts, self.scales, iters=o.iters, lr=o.lr, keep=1, fresh=False)
-            cfg = min(r, key=lambda x: x.fit_objective).config
+            self.kept_fit = min(r, key=lambda x: x.fit_objective)
+            cfg = self.kept_fit.config
             self.cur_long = self.long_mse(cfg)
         elif not kept:
             cfg = {}
+            self.kept_fit = None
             self.cur_long = self.long_nominal
         return kept, cfg, report
 
     def run(self) -> dict:
         o = self.opts
-        current, cur_cfg, val_nominal, _ = self.forward()
-        tried = list(current)
-        current, cur_cfg, points = self.heldout_points(current, cur_cfg)
+        named, cur_cfg, val_nominal, _ = self.forward()
+        tried = list(named)
+        current, cur_cfg, points = self.heldout_points(named, cur_cfg)
+        banned: tuple[str, ...] = ()
+        points["resumed"] = []
+        while o.resume:
+            # an effect step 2 dropped may have been chosen over one that holds on unseen points
+            # (a round picks one of its passing candidates): select on from what stays, without it
+            dropped = tuple(e for e in named if e not in current)
+            if not dropped:
+                break
+            banned += dropped
+            self.log(f"forward selection resumes from {list(current) or 'nothing'} without {list(banned)}")
+            start = self.kept_fit if current else FitResult((), {}, np.nan, 0, [])
+            named, cfg_new, _, _ = self.forward(start, banned)
+            points["resumed"].append({"from": list(current), "without": list(banned), "named": list(named)})
+            if set(named) == set(current):
+                cur_cfg = cfg_new  # nothing more passes: what stayed, as forward selection refitted it
+                break
+            tried += [e for e in named if e not in tried]
+            current, cur_cfg, more = self.heldout_points(named, cfg_new)
+            points["tests"] += more.get("tests", [])
+            points["kept"] = more.get("kept", list(current))
         val_final = float(self.gm(self.engine.refine(self.pv, [cur_cfg])[0])[0]) if current else val_nominal
         explained = 1.0 - val_final / val_nominal if val_nominal > 0 else 0.0
         explains_well = bool(current) and explained >= o.explain_min

@@ -59,6 +59,9 @@ class Options:
     """When no single effect passes a round, every pair of the round's this many best singles (by
     validation improvement) is tried as one step, by the same criterion (0 or 1: no pairs). On since
     the 20-seed tuning benchmark of 2026-12-18 (docs/sim2real/README.md section 2)."""
+    resume: bool = True
+    """After the held-out operating-point test drops an effect, forward selection resumes from what
+    stays with the dropped effects out of the library (selection.py, step 2)."""
     effects: tuple[str, ...] = ()
     """Restrict the library to these effects (empty: all of effects.EFFECT_NAMES)."""
     long_tolerance: float = 0.0

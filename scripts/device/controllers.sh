@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# On the GPU machine (after .device/c2/recv.sh): the per-axis Controller runs of issue 12, side by side
-# on one GPU, each within MINUTES of wall time and resumable (runs.sh: /tmp/runs/NAME while the machine
-# stays warm, else the light checkpoint carried in under .device/resume/NAME/model_light.pt, which is
-# the committed assets/checkpoints/NAME/model_light.pt of the last session). Then, with EVAL=1, the
+# On the GPU machine (after the last chunk's recv.sh, see scripts/device/stage.sh): the per-axis
+# Controller runs of issue 12, side by side on one GPU, each within MINUTES of wall time and resumable
+# (runs.sh: /tmp/runs/NAME while the machine stays warm, else the committed light checkpoint
+# assets/checkpoints/NAME/model_light.pt, which travels in the working tree). Then, with EVAL=1, the
 # per-axis Table II of each final policy on the nominal simulator (helom.eval, domain randomization off)
-# into $OUT/eval_NAME.json. Each run's archive carries its ledger line (ledger_entry.json).
-#   MINUTES=7 EVAL=1 bash scripts/device/controllers.sh
+# (eval_NAME.json in $OUT/controller_evals.tar.gz). Each run's archive carries its ledger line (ledger_entry.json).
+#   MINUTES=7 EVAL=1 [TIME_EVAL=1] bash scripts/device/controllers.sh   (TIME_EVAL: tracking_vs_time of the snapshots)
 #
-# The variants differ only in the paper-silent reward sigmas; both sample commands the same way (our
+# The variants differ only in the paper-silent reward sigmas; all sample commands the same way (our
 # choices, see docs/CONTROLLER_TRAINING.md): v_y in [-0.45, 0.45] (Table II evaluates
 # [-0.4, 0.4]), 30 % single-axis draws (only one of v_x, v_y, w_z non-zero), 10 % standing draws, a
 # command held 5 s (the Planner changes commands every step; 10 s held left few transitions).
@@ -16,23 +16,49 @@ source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp k
 COMMON="--num-envs ${NUM_ENVS:-4096} --iterations 100000 --seed ${SEED:-1} --snapshots"
 COMMON+=" --env commands.vy_range=[-0.45,0.45] --env commands.single_axis_prob=0.3"
 COMMON+=" --env commands.stand_prob=0.1 --env commands.resample_steps=250"
-runs=()  # VARIANTS: which to train (both by default)
-for v in ${VARIANTS:-ctrl_axes ctrl_axes_tight}; do
+AXES="$COMMON --env rewards.sigma_xy=0.05 --env rewards.sigma_z=0.1"
+TIGHT="$COMMON --env rewards.sigma_xy=0.02 --env rewards.sigma_z=0.05"
+runs=()  # VARIANTS: which to train (the two foot fine-tunes by default)
+for v in ${VARIANTS:-ctrl_axes_p ctrl_axes_tight_p}; do
+  parent=""
   case $v in
-    ctrl_axes) runs+=(ctrl_axes "$COMMON --env rewards.sigma_xy=0.05 --env rewards.sigma_z=0.1 --env rewards.sigma_p=0.002") ;;
-    ctrl_axes_tight) runs+=(ctrl_axes_tight "$COMMON --env rewards.sigma_xy=0.02 --env rewards.sigma_z=0.05 --env rewards.sigma_p=0.001") ;;
-    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight)"; exit 2 ;;
+    ctrl_axes) runs+=(ctrl_axes "$AXES --env rewards.sigma_p=0.002") ;;
+    ctrl_axes_tight) runs+=(ctrl_axes_tight "$TIGHT --env rewards.sigma_p=0.001") ;;
+    # Both met every velocity row but ignore the foot target: with sigma_p 0.002 (0.001) a 0.1 m error
+    # earns exp(-0.01 / 0.002) = 0.007 of r_tracking_p, no gradient to follow. Each is fine-tuned with
+    # sigma_p 0.005 (0.135 there; the committed controller learned foot x / y to 3 mm with it).
+    ctrl_axes_p) runs+=(ctrl_axes_p "$AXES --env rewards.sigma_p=0.005") parent=ctrl_axes ;;
+    ctrl_axes_tight_p) runs+=(ctrl_axes_tight_p "$TIGHT --env rewards.sigma_p=0.005") parent=ctrl_axes_tight ;;
+    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p)"; exit 2 ;;
   esac
+  # A fine-tune with no checkpoint of its own yet (none warm, carried or committed) starts from its
+  # parent's committed light checkpoint: runs.sh continues it from the parent's iteration.
+  seed=${RESUME_ROOT:-.device/resume}/$v
+  if [ -n "$parent" ] && ! ls "${RUNS_ROOT:-/tmp/runs}/$v"/model_*.pt >/dev/null 2>&1 \
+    && [ ! -f "$seed/model_light.pt" ] && [ ! -f "${LANDED_ROOT:-assets/checkpoints}/$v/model_light.pt" ]; then
+    mkdir -p "$seed" && cp "${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt" "$seed/" \
+      && echo "$v: starts from $parent's committed checkpoint"
+  fi
 done
 SNAP_EVERY=${SNAP_EVERY:-250} bash scripts/device/runs.sh "${runs[@]}"
+# Evaluations go into one archive ($OUT/controller_evals.tar.gz): the device tool returns at most 8 files.
+EV=${EVALS_ROOT:-/tmp/controller_evals}
 if [ -n "${EVAL:-}" ]; then
+  rm -rf "$EV" && mkdir -p "$EV"
   for ((i = 0; i < ${#runs[@]}; i += 2)); do
-    name=${runs[i]}
-    [ -f "${RUNS_ROOT:-/tmp/runs}/$name/export/policy.pt" ] || continue
-    timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "${RUNS_ROOT:-/tmp/runs}/$name/export/policy.pt" \
+    name=${runs[i]} run=${RUNS_ROOT:-/tmp/runs}/${runs[i]}
+    [ -f "$run/export/policy.pt" ] || continue
+    timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" \
       --device "${DEVICE:-cuda}" --num-envs "${EVAL_ENVS:-1020}" --seconds "${EVAL_SECONDS:-20}" --no-domain-rand \
-      --out "$OUT/eval_$name.json" 2>&1 | grep -v "Warp CUDA warning"
-    cp "$OUT/eval_$name.json" "${RUNS_ROOT:-/tmp/runs}/eval_tracking_$name.json" 2>/dev/null  # planners.sh picks by it
+      --out "$EV/eval_$name.json" 2>&1 | grep -v "Warp CUDA warning"
+    cp "$EV/eval_$name.json" "${RUNS_ROOT:-/tmp/runs}/eval_tracking_$name.json" 2>/dev/null  # planners.sh picks by it
+    if [ -n "${TIME_EVAL:-}" ] && [ -d "$run/snapshots" ]; then
+      # issue 12 item 3: GPU minutes and env steps to the target, from every snapshot of the run
+      timeout "${TIME_EVAL_S:-200}" python scripts/tracking_vs_time.py "$run/snapshots" --out "$EV/tvt_$name" \
+        --device "${DEVICE:-cuda}" --num-envs "${EVAL_ENVS:-1020}" --no-domain-rand 2>&1 | grep -v "Warp CUDA warning" | tail -5
+      rm -f "$OUT/${name}_snapshots.tar.gz"  # evaluated here: the snapshots need not come back
+    fi
+    tar -czf "$OUT/controller_evals.tar.gz" -C "$(dirname "$EV")" "$(basename "$EV")"  # after each: a cut call keeps the rest
   done
 fi
 [ -n "${CACHE:-}" ] && save_warp_cache

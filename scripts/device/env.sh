@@ -1,4 +1,4 @@
-# Sourced by the GPU-machine scripts (after .device/c2/recv.sh): the environment they share, and the
+# Sourced by the GPU-machine scripts (after the last chunk's recv.sh: scripts/device/stage.sh): the environment they share, and the
 # Warp kernel cache carried between sessions. Every machine starts bare, and compiling mujoco_warp's and
 # helom's CUDA kernels costs a minute or two of each session's device time; a cache that came back from
 # an earlier session (`save_warp_cache` below writes $OUT/warp_cache.tar.gz) and is carried in again as

@@ -4,12 +4,13 @@ the committed run folder, so that the next session (any machine) continues it.
     python scripts/device/land_run.py FILES_AT/NAME.tar.gz [--dest assets/checkpoints/NAME]
 
 Copies the light checkpoint (model_light.pt: what `--resume` continues), model.json, train_config.json,
-training_curves.png and export/ (policy.pt, policy.onnx, policy.json) over the folder's; appends the
-archive's train.log lines for iterations the folder's train.log does not hold yet (a warm machine's log
-repeats earlier calls, a bare machine's starts at the carried checkpoint); appends the call's ledger line
-(ledger_entry.json) to ledger.jsonl unless it is there already, so landing twice changes nothing.
+training_curves.png and export/ (policy.pt, policy.json; not policy.onnx, see LEFT_OUT) over the
+folder's; appends the archive's train.log lines for iterations the folder's train.log does not hold
+yet (a warm machine's log repeats earlier calls, a bare machine's starts at the carried checkpoint);
+appends the call's ledger line (ledger_entry.json) to ledger.jsonl unless it is there already, so
+landing twice changes nothing.
 Refuses an archive whose checkpoint is older than the folder's (it would rewind the run), naming both.
-Then prints how the next call carries the checkpoint in (runs.sh reads .device/resume/NAME/model_light.pt).
+Committed, the folder's model_light.pt is what runs.sh continues on a bare machine (it travels in the tree).
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))  # helom from this checkout, as light_checkpoint.py
 _IT = re.compile(r"^it (\d+)/\d+ \|")
 COPIED = ("model_light.pt", "model.json", "train_config.json", "training_curves.png")
+# every device call carries the whole working tree in 64 MiB beside a package chunk: the ONNX twin of
+# policy.pt (1.8 MB for the Controller) is left out of runs in progress; scripts/export_onnx.py DEST/export
+# writes it for the run that is picked
+LEFT_OUT = ("policy.onnx",)
 
 
 def checkpoint_iteration(path: Path) -> int:
@@ -73,7 +78,9 @@ def land(archive: Path, dest: Path) -> dict:
         if (src / "export").is_dir() and any((src / "export").iterdir()):
             (dest / "export").mkdir(exist_ok=True)
             for f in (src / "export").iterdir():
-                shutil.copy2(f, dest / "export" / f.name)
+                if f.name not in LEFT_OUT:
+                    shutil.copy2(f, dest / "export" / f.name)
+            (dest / "export" / "policy.onnx").unlink(missing_ok=True)  # an earlier landing's: stale now
         added: list[str] = []
         if (src / "train.log").is_file():
             old = (dest / "train.log").read_text().splitlines() if (dest / "train.log").is_file() else []
@@ -111,8 +118,8 @@ def main(argv: list[str] | None = None) -> None:
         f"ledger {done['ledger']}"
     )
     print(
-        f"next call continues it: mkdir -p .device/resume/{name} && cp {dest}/model_light.pt "
-        f'.device/resume/{name}/ and carry [".device/resume/{name}", ...]'
+        f"commit {dest}: the next call's runs.sh continues run {name} from its model_light.pt "
+        "(the working tree travels with every call)"
     )
 
 

@@ -71,9 +71,13 @@ def entry(run: Path, since_line: int, wall_s: float, args: str) -> dict:
     steps1 = int(meta["total_env_steps"])
     rates = [r["steps_per_s"] for r in recs if isinstance(r.get("steps_per_s"), float)]
     last = {k: v for k, v in recs[-1].items() if k not in ("iteration", "steps_per_s")}
-    full = [r for r in recs if isinstance(r.get("ep_len"), float)]
-    if full:  # episode metrics are logged only on iterations where an episode ended
-        last.update({k: full[-1][k] for k in ("ep_return", "ep_len") if k in full[-1]})
+    # episode metrics (episode return and length, the Planner's success and final errors) are logged
+    # only on iterations where an episode ended ('-' elsewhere): each one's newest logged value
+    for k, v in list(last.items()):
+        if not isinstance(v, float):
+            logged = [r[k] for r in recs if isinstance(r.get(k), float)]
+            if logged:
+                last[k] = logged[-1]
     return {
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%MZ"),
         "device": gpu_name(),

@@ -1,4 +1,5 @@
-"""Write a light copy of a training checkpoint: networks, optimizers, normalizers, iteration, RNG.
+"""Write a light copy of a training checkpoint: networks, optimizers (Adam moments in bfloat16),
+normalizers, iteration, RNG.
 
     python scripts/device/light_checkpoint.py RUN/model_500.pt OUT/model_light.pt [--full]
 The full checkpoint also carries every world's simulator state, observations and history (tens of MB
@@ -21,12 +22,29 @@ from helom.rl.checkpoint_io import CheckpointError, load_checkpoint  # noqa: E40
 from helom.rl.runner import CHECKPOINT_FORMAT  # noqa: E402
 
 
+def _moments_bf16(alg: dict) -> None:
+    """Adam's moment estimates in bfloat16: they are two thirds of a light copy's bytes, and the copy
+    travels in every device call's 64 MiB. torch.optim's load_state_dict casts them back to the
+    parameters' float32 on resume; bfloat16 keeps float32's exponent range (exp_avg_sq reaches 1e-12)
+    with 3 significant digits, a relative error of at most 0.4 % in the step Adam takes right after."""
+    for key, opt in alg.items():
+        if not key.endswith("optimizer") or not isinstance(opt, dict):
+            continue
+        for state in opt.get("state", {}).values():
+            for name in ("exp_avg", "exp_avg_sq"):
+                v = state.get(name)
+                if isinstance(v, torch.Tensor) and v.dtype == torch.float32:
+                    state[name] = v.to(torch.bfloat16)
+
+
 def light_copy(src: Path, dst: Path, full: bool = False) -> Path:
     ckpt = load_checkpoint(src, f"a {CHECKPOINT_FORMAT} training checkpoint")
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{src}: not a {CHECKPOINT_FORMAT} checkpoint (no matching 'format' key)")
     if not full:
         ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
+    if not full:
+        _moments_bf16(ckpt.get("alg", {}))
     rng = ckpt.get("rng", {})
     if isinstance(rng.get("numpy"), tuple):  # legacy np.random.get_state(): (name, uint32 keys, pos, ...)
         name, keys, pos, has_gauss, cached = rng["numpy"]

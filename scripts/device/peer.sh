@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # On the GPU machine: the side-by-side benchmark against mjlab (issue 18); results into $OUT
 # (peer.json, peer_mjlab.log, peer_helom.log, and warp_cache.tar.gz when it fits).
-#   source .device/c2/recv.sh && bash scripts/device/peer.sh        # NUM_ENVS=4096, PEER_ARGS="..." optional
-# Needs /tmp/site (../shared/device/stage.sh's chunks, unpacked by the last recv.sh) and mjlab's site:
+#   source .device/cN/recv.sh && bash scripts/device/peer.sh        # NUM_ENVS=4096, PEER_ARGS="..." optional
+# Needs /tmp/site (scripts/device/stage.sh's chunks, unpacked by the last recv.sh) and mjlab's site:
 # the chunk .device/peer (scripts/device/stage_peer.sh) carried in this call, or unpacked into
 # /tmp/site_mjlab by an earlier call on the same warm machine.
 set -uo pipefail
@@ -11,7 +11,7 @@ site=${HELOM_SITE:-/tmp/site}
 peer=${MJLAB_SITE:-/tmp/site_mjlab}
 chunk=${PEER_DIR:-.device/peer}
 if [ ! -d "$site/warp" ]; then
-  echo "peer.sh: $site has no warp: run 'source .device/c2/recv.sh' first (after the c0 and c1 calls)"; exit 2
+  echo "peer.sh: $site has no warp: source the last chunk's recv.sh first (scripts/device/stage.sh)"; exit 2
 fi
 if [ -f "$chunk/KEY" ]; then
   key=$(cat "$chunk/KEY")

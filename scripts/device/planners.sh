@@ -1,50 +1,79 @@
 #!/usr/bin/env bash
-# On the GPU machine (after .device/c2/recv.sh): HeLoM's Planner and the paper's four ablations trained
-# side by side on one GPU with the same wall-time budget and env count, then Table I (1000 episodes each),
+# On the GPU machine (after the last chunk's recv.sh, see scripts/device/stage.sh): HeLoM's Planner (and,
+# with PLANNERS, the paper's four ablations side by side with the same wall-time budget and env count),
+# resumable from the committed light checkpoints (runs.sh), then Table I (1000 episodes each),
 # the disturbance test and out-of-distribution objects (all in $OUT/evals.tar.gz). With ACNET=<npz>, also
 # the hybrid and network-only controllers continued from the picked controller (issue 4, part 6).
-#   MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
+#   MINUTES=6.5 bash scripts/device/planners.sh
+#   PLANNERS="planner planner_no_curriculum" MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
-R=/tmp/runs
-# The controller: CONTROLLER if given, else the run of controllers.sh whose Table II errors, each divided
-# by the paper's, sum lowest.
+R=${RUNS_ROOT:-/tmp/runs}  # runs.sh's too
+export R
+# The controller: CONTROLLER if given, else the one whose worst Table II row (the paper's seven and the
+# per-axis rows, error / paper's error) is lowest, among this machine's controllers.sh runs
+# ($R/eval_tracking_NAME.json) and the committed ones (assets/checkpoints/NAME/eval_peraxis_nominal.json,
+# nominal simulator, domain randomization off): the one closest to meeting every row.
 pick=$(python - <<'PY'
-import glob, json, os
+import glob, json, os, sys
 best = None
-for f in glob.glob("/tmp/runs/eval_tracking_*.json"):
-    score = sum(r["mean_abs"] / r["paper_mean_abs"] for r in json.load(open(f))["rows"])
-    name = os.path.basename(f)[len("eval_tracking_") : -len(".json")]
-    print(f"{name}: sum of error/paper {score:.3f}", file=__import__("sys").stderr)
-    if best is None or score < best[0]:
-        best = (score, name)
+R = os.environ["R"]
+found = [(f, f"{R}/{os.path.basename(f)[len('eval_tracking_'):-len('.json')]}/export/policy.pt")
+         for f in glob.glob(f"{R}/eval_tracking_*.json")]
+for f in glob.glob("assets/checkpoints/*/eval_peraxis_nominal.json"):
+    d = os.path.dirname(f)
+    found += [(f, q) for q in (f"{d}/export/policy.pt", f"{d}/policy.pt") if os.path.isfile(q)][:1]
+for f, policy in found:
+    e = json.load(open(f))
+    worst = max(r["mean_abs"] / r["paper_mean_abs"] for r in e["rows"] + e.get("per_axis_rows", []))
+    print(f"{policy}: worst row at {worst:.2f}x the paper's error", file=sys.stderr)
+    if os.path.isfile(policy) and (best is None or worst < best[0]):
+        best = (worst, policy)
 print(best[1] if best else "")
 PY
 )
-C=${CONTROLLER:-${pick:+$R/$pick/export/policy.pt}}
+C=${CONTROLLER:-$pick}
 C=${C:-assets/checkpoints/controller/policy.pt}
 echo "controller for the planners: $C"
 # The planner's CUDA graph: PlannerEnv falls back to eager steps with a RuntimeWarning if its capture
 # fails (grep the train.logs for "capture"), so no separate check spends the call's time on it.
 # FRICTION: the object-ground friction rule; "average" is PhysX's (the paper's simulator), see
 # assets/checkpoints/planner/README.md (the committed 50-iteration planners were trained with "max").
-common="--stage planner --controller $C --num-envs ${NUM_ENVS:-2048} --iterations 100000 --seed ${SEED:-1}"
+# PLANNERS: which runs (HeLoM's alone by default, on 16384 envs: 320 k env steps/s on one H100, see
+# docs/PERFORMANCE.md; the four ablations later, each with the same env-step budget as HeLoM's final run).
+planners=(${PLANNERS:-planner})
+envs=${NUM_ENVS:-$([ ${#planners[@]} -eq 1 ] && echo 16384 || echo 2048)}
+common="--stage planner --controller $C --num-envs $envs --iterations 100000 --seed ${SEED:-1}"
 common="$common --env friction_combine=${FRICTION:-average}"
-runs=(planner "$common"
-  planner_no_curriculum "$common --no-curriculum"
-  planner_no_turn_reward "$common --no-turn-reward"
-  planner_no_phase_weights "$common --no-phase-weights"
-  planner_no_smoothness "$common --no-smoothness")
+runs=()
+for k in "${planners[@]}"; do
+  case $k in
+    planner) runs+=(planner "$common") ;;
+    planner_no_curriculum) runs+=("$k" "$common --no-curriculum") ;;
+    planner_no_turn_reward) runs+=("$k" "$common --no-turn-reward") ;;
+    planner_no_phase_weights) runs+=("$k" "$common --no-phase-weights") ;;
+    planner_no_smoothness) runs+=("$k" "$common --no-smoothness") ;;
+    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness)"; exit 2 ;;
+  esac
+done
 if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then
   # The paper's refinement: continue the picked PD-trained controller with the actuator network on the
-  # walking legs (hybrid) or on all legs, from its last full checkpoint (same envs, same reward settings).
-  extra=""; [ "$pick" = controller_tight ] && extra=$(cat /tmp/runs_tight_args)
-  last=$(ls -t "$R/$pick"/model_*.pt | head -1)
-  a="--num-envs ${CONTROLLER_ENVS:-4096} --iterations 100000 --seed ${SEED:-1} $extra --actuator-net $ACNET"
-  for j in walking all; do
-    name=acnet_$j; mkdir -p "$R/$name"; cp "$last" "${last%.pt}.json" "$R/$name/"
-    runs+=("$name" "$a --acnet-joints $j")
-  done
+  # walking legs (hybrid) or on all legs, from its newest checkpoint (this machine's run, else the
+  # committed light one) with the same env settings (its --env overrides: .args, else its ledger).
+  pdir=$(dirname "$(dirname "$pick")")  # /tmp/runs/NAME or assets/checkpoints/NAME
+  last=$(ls -t "$pdir"/model_*.pt 2>/dev/null | head -1)
+  args=$(cat "$pdir/.args" 2>/dev/null || tail -1 "$pdir/ledger.jsonl" 2>/dev/null \
+    | python -c "import json, sys; print(json.loads(sys.stdin.read())['args'])" 2>/dev/null)
+  extra=$(echo "$args" | grep -o -- "--env [^ ]*" | tr "\n" " ")
+  if [ -z "$last" ]; then
+    echo "ACNET: $pick has no resumable checkpoint beside it: the actuator-network controllers are not trained"
+  else
+    a="--num-envs ${CONTROLLER_ENVS:-4096} --iterations 100000 --seed ${SEED:-1} $extra --actuator-net $ACNET"
+    for j in walking all; do
+      name=acnet_$j; mkdir -p "$R/$name"; cp "$last" "$R/$name/"; cp "${last%.pt}.json" "$R/$name/" 2>/dev/null
+      runs+=("$name" "$a --acnet-joints $j")
+    done
+  fi
 fi
 bash scripts/device/runs.sh "${runs[@]}"
 abl=""

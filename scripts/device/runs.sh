@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# On the GPU machine (after .device/c2/recv.sh): several training runs side by side on one GPU, each
+# On the GPU machine (after the last chunk's recv.sh: scripts/device/stage.sh): several training runs side by side on one GPU, each
 # within a wall-time budget, each packed into one archive under $OUT (the device tool brings back at
 # most 8 files). Runs live in /tmp/runs/NAME (kept while the machine stays warm; a rerun of the same
 # NAME resumes from its newest checkpoint; a run with none there continues $RESUME_ROOT/NAME/model_light.pt
-# if that was carried in: default .device/resume, light checkpoints of an earlier session).
+# if that was carried in (default .device/resume), else the committed assets/checkpoints/NAME/model_light.pt
+# that scripts/device/land_run.py landed from an earlier session).
 #   MINUTES=8 bash scripts/device/runs.sh controller "--num-envs 4096 --iterations 3000 --seed 1" \
 #                                         planner "--stage planner --controller ... --seed 1"
 set -uo pipefail
@@ -17,6 +18,8 @@ while [ $# -ge 2 ]; do
   resume=""
   last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
   seed_ckpt=${RESUME_ROOT:-.device/resume}/$name/model_light.pt  # carried from an earlier session
+  # else the committed run (scripts/device/land_run.py): it travels in the working tree itself
+  [ -f "$seed_ckpt" ] || seed_ckpt=${LANDED_ROOT:-assets/checkpoints}/$name/model_light.pt
   if [ -z "$last" ] && [ -f "$seed_ckpt" ]; then
     cp "$seed_ckpt" "$run/model_light.pt" && last=$run/model_light.pt && echo "$name: continues $seed_ckpt"
   fi

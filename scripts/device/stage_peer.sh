@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Stage mjlab's stack (issue 18's peer benchmark) for the GPU machine as ONE compressed chunk that
-# travels beside ../shared/device/stage.sh's last chunk (.device/c2) in the same call.
+# travels beside scripts/device/stage.sh's last chunk (.device/cN) in the same call.
 #
 # From the project root, here:   bash scripts/device/stage_peer.sh
 # writes .device/peer/ (git-ignored through .git/info/exclude's /.device/): mjlab_site.<key>.tar.xz,
@@ -9,7 +9,7 @@
 # so the two stacks run in two processes, each with one site directory on PYTHONPATH.
 #
 # What is NOT in the chunk, and why:
-#   warp-lang   the copy already in /tmp/site (1.19.0, from .device/c0..c2) is linked in on the device;
+#   warp-lang   the copy already in /tmp/site (1.19.0, from .device/c0..cN) is linked in on the device;
 #               mjlab 1.6.0 asks for warp-lang>=1.14 and mujoco-warp 3.11.0 for >=1.14. Alone it is
 #               larger than a call may carry.
 #   glfw, pyopengl   linked from /tmp/site likewise (mujoco.viewer imports glfw at import time).
@@ -40,19 +40,20 @@ key=$( (printf "%s\n" "$py" "${pkgs[@]}"; cat "$0" "$root"/benchmarks/peer/stubs
 grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >> .git/info/exclude
 # What one call carries: the working tree (tracked + untracked-not-ignored files) + the carried folders.
 sizes() {
-  local tree c2 peer total
+  local tree last c peer total
   tree=$( (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu | xargs -0 stat -c %s 2>/dev/null \
     | awk '{s+=$1} END {print s+0}')
-  c2=$(du -cb "$root"/.device/c2 2>/dev/null | tail -1 | cut -f1)
+  last=$(cd "$root" && ls -d .device/c[0-9]* 2>/dev/null | sort -V | tail -1)  # scripts/device/stage.sh's last chunk
+  c=$(du -cb "$root/${last:-.device/c0}" 2>/dev/null | tail -1 | cut -f1)
   peer=$(du -cb "$out" | tail -1 | cut -f1)
-  total=$((tree + c2 + peer))
-  echo "one call with .device/c2 and the peer chunk: tree $(mib "$tree") + c2 $(mib "$c2") + peer $(mib "$peer") = $(mib "$total") MiB (limit 64)"
+  total=$((tree + c + peer))
+  echo "one call with $last and the peer chunk: tree $(mib "$tree") + $last $(mib "$c") + peer $(mib "$peer") = $(mib "$total") MiB (limit 64)"
   if [[ $total -le $((62 * 1048576)) ]]; then
-    echo "  carry [\".device/c2\", \".device/peer\"]  command: source .device/c2/recv.sh && bash scripts/device/peer.sh"
+    echo "  carry [\"$last\", \".device/peer\"]  command: source $last/recv.sh && bash scripts/device/peer.sh"
   else
-    echo "  too close to 64 MiB: carry .device/peer in a call of its own right after c2's:"
-    echo "  carry [\".device/c2\"]  command: source .device/c2/recv.sh"
-    echo "  carry [\".device/peer\"]  command: source .device/c2/recv.sh && bash scripts/device/peer.sh"
+    echo "  too close to 64 MiB: carry .device/peer in a call of its own right after $last's:"
+    echo "  carry [\"$last\"]  command: source $last/recv.sh"
+    echo "  carry [\".device/peer\"]  command: source $last/recv.sh && bash scripts/device/peer.sh"
   fi
 }
 mib() { awk -v b="$1" 'BEGIN {printf "%.1f", b / 1048576}'; }

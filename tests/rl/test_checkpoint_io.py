@@ -96,6 +96,25 @@ def test_light_checkpoint_converts_a_legacy_file(saved, tmp_path, capsys):
     assert "nope.pt: checkpoint not found" in capsys.readouterr().err
 
 
+def test_light_checkpoint_moments_bf16_resume_as_float32(saved, tmp_path):
+    main = _light_checkpoint_main()
+    light = tmp_path / "model_light.pt"
+    assert main([str(saved), str(light)]) == 0
+    full, ckpt = torch.load(saved, weights_only=True), torch.load(light, weights_only=True)
+    states = list(ckpt["alg"]["optimizer"]["state"].values())
+    assert states and all(s["exp_avg_sq"].dtype == torch.bfloat16 for s in states)
+    for k, s in ckpt["alg"]["optimizer"]["state"].items():
+        ref = full["alg"]["optimizer"]["state"][k]["exp_avg"]
+        torch.testing.assert_close(s["exp_avg"].float(), ref, rtol=1e-2, atol=1e-30)
+    r = _runner(seed=3)
+    with pytest.warns(UserWarning, match="env state not restored"):
+        r.load(light)
+    moments = [v for st in r.alg.optimizer.state.values() for n, v in st.items() if n.startswith("exp_avg")]
+    assert moments and all(v.dtype == torch.float32 for v in moments)
+    r.learn(1)  # and training goes on from it
+    assert r.iteration == 2
+
+
 class _RunsCode:
     def __init__(self, marker: Path) -> None:
         self.marker = marker

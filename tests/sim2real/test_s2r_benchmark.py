@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from helom.sim2real.benchmark import EFFECTS, HELDOUT_SEEDS, draw_case, simulate
-from helom.sim2real.benchmark_score import confusion, outcome, summary_md, targets
+from helom.sim2real.benchmark import EFFECTS, HELDOUT_SEEDS, Case, draw_case, simulate
+from helom.sim2real.benchmark_score import confusion, outcome, score, summary_md, targets
 from helom.sim2real.model_writer import updated_model
 from helom.sim2real.plants import apply_truth, draw_plant
 from helom.sim2real.recording import load_recording, save_recording
@@ -195,3 +195,30 @@ def test_shared_parameters_counted_once_beside_per_joint():
     assert "counted once where joints share them (whole-robot logs): 1 / 3 within 10 %" in summary_md(
         [shared, own, wrong], "t", "note"
     )
+
+
+def test_score_finds_a_shared_parameter_under_its_owner():
+    """Backlash's rotor inertia is reported under series_elasticity when both are named (one rotor):
+    the truth's backlash.rotor_inertia is scored against it (tuning seed 18 crashed the scorer here)."""
+    truth = {"j0": {"backlash": {"width": 0.05, "rotor_inertia": 0.004}, "gain_scale": {"kp_scale": 1.7}}}
+    case = Case(
+        18, "chain2", truth, ["backlash", "gain_scale"], 0.01, 1e-4, 0, True, [1.0], [2.0], [], [], 10.0
+    )
+    effects = [
+        {"name": "backlash", "params": {"width": {"j0": 0.048}}},
+        {"name": "gain_scale", "params": {"kp_scale": {"j0": 1.7}}},
+        {
+            "name": "series_elasticity",
+            "params": {"stiffness": {"j0": 228.0}, "rotor_inertia": {"j0": 0.0033}},
+        },
+    ]
+    rep = {
+        "effects": effects,
+        "heldout_gap": {"gap_before": 0.1, "gap_after": 0.01, "score": "whole_recording"},
+    }
+    rep["noise_floor"] = 1e-4
+    res = score(case, rep)
+    assert not res["exact"] and res["named"] == ["backlash", "gain_scale", "series_elasticity"]
+    by = {(p["effect"], p["param"]): p for p in res["params"]}
+    assert by["backlash", "rotor_inertia"]["fitted"] == 0.0033 and by["backlash", "width"]["fitted"] == 0.048
+    assert abs(by["backlash", "rotor_inertia"]["rel_error"] - 0.175) < 1e-9

@@ -6,7 +6,7 @@
 
   <worldbody>
     <body name="arm">
-      <joint name="pendulum" damping="1.01644" axis="0 1 0"/>
+      <joint name="pendulum" solreffriction="0.002" solimpfriction="0.999 0.999" damping="0.0847671" axis="0 1 0"/>
       <geom size="0.005 0.06" pos="0 0 -0.06" type="capsule" contype="0" conaffinity="0" mass="0"/>
       <body name="mass" pos="0 0 -0.12">
         <inertial pos="0 0 0" mass="1.13" diaginertia="1e-07 1e-07 1e-07"/>
@@ -15,7 +15,11 @@
   </worldbody>
 
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="61.503" biasprm="0 -61.503"/>
+    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="57.373" biasprm="0 -57.373 -0.799625"/>
     <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.622328" biasprm="0 0 -0.622328"/>
   </actuator>
+
+  <custom>
+    <numeric name="sim2real_friction:pendulum" size="3" data="0.45097 0.249746 0"/>
+  </custom>
 </mujoco>

@@ -6,7 +6,7 @@
 
   <worldbody>
     <body name="arm">
-      <joint name="pendulum" damping="0.760047" axis="0 1 0"/>
+      <joint name="pendulum" axis="0 1 0"/>
       <geom size="0.005 0.06" pos="0 0 -0.06" type="capsule" contype="0" conaffinity="0" mass="0"/>
       <body name="mass" pos="0 0 -0.12">
         <inertial pos="0 0 0" mass="1.13" diaginertia="1e-07 1e-07 1e-07"/>
@@ -15,7 +15,7 @@
   </worldbody>
 
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="55.0917" biasprm="0 -55.0917"/>
+    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="56.7945" biasprm="0 -56.7945 -0.820805"/>
     <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.622328" biasprm="0 0 -0.622328"/>
   </actuator>
 </mujoco>

@@ -19,7 +19,7 @@
   </worldbody>
 
   <tendon>
-    <fixed name="pendulum_transmission" stiffness="235.658" springlength="0">
+    <fixed name="pendulum_transmission" stiffness="235.659" springlength="0">
       <joint joint="pendulum" coef="1"/>
       <joint joint="pendulum_rotor" coef="-1"/>
     </fixed>

@@ -6,7 +6,7 @@
 
   <worldbody>
     <body name="arm">
-      <joint name="pendulum" axis="0 1 0"/>
+      <joint name="pendulum" solreffriction="0.002" solimpfriction="0.999 0.999" armature="0.00173696" frictionloss="0.0168987" axis="0 1 0"/>
       <geom size="0.005 0.05" pos="0 0 -0.05" type="capsule" contype="0" conaffinity="0" mass="0"/>
       <body name="mass" pos="0 0 -0.1">
         <inertial pos="0 0 0" mass="0.49" diaginertia="1e-07 1e-07 1e-07"/>
@@ -15,7 +15,7 @@
   </worldbody>
 
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.343363" biasprm="0 -0.343363"/>
+    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.361233" biasprm="0 -0.361233"/>
     <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
   </actuator>
 </mujoco>

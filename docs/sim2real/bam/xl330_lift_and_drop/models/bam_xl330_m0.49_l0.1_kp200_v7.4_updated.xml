@@ -12,14 +12,25 @@
         <inertial pos="0 0 0" mass="0.49" diaginertia="1e-07 1e-07 1e-07"/>
       </body>
     </body>
+    <body name="pendulum_rotor">
+      <inertial pos="1e-09 1e-09 1e-09" mass="1e-13" diaginertia="1e-13 1e-13 1e-13"/>
+      <joint name="pendulum_rotor" armature="0.00147003" axis="0 1 0"/>
+    </body>
   </worldbody>
 
+  <tendon>
+    <fixed name="pendulum_transmission" stiffness="101.771" springlength="-0.0025 0.0025">
+      <joint joint="pendulum" coef="1"/>
+      <joint joint="pendulum_rotor" coef="-1"/>
+    </fixed>
+  </tendon>
+
   <actuator>
-    <general name="servo" joint="pendulum" input="pos" biastype="affine" gainprm="0.395708" biasprm="0 -0.395708"/>
-    <general name="back_emf" joint="pendulum" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
+    <general name="servo" joint="pendulum_rotor" input="pos" biastype="affine" gainprm="0.416008" biasprm="0 -0.416008"/>
+    <general name="back_emf" joint="pendulum_rotor" input="vel" biastype="affine" gainprm="0.04821" biasprm="0 0 -0.04821"/>
   </actuator>
 
   <custom>
-    <numeric name="sim2real_friction:pendulum" size="3" data="0 1 0.270548"/>
+    <numeric name="sim2real_friction:pendulum" size="3" data="0 1 0.3"/>
   </custom>
 </mujoco>

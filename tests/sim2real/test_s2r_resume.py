@@ -1,0 +1,93 @@
+"""The resume step of the selection (selection.py, step 2): after the held-out operating-point test
+drops an effect, forward selection goes on from what stays, with the dropped effect out of the
+library, and whatever it adds faces the same test.
+
+The selection's two steps are scripted here (the fits behind them are tested in test_s2r_workflow.py
+and test_s2r_pairs.py): this checks the control flow that joins them, on the path the BAM XL330 kp200
+bench took (a torque limit passed the screen beside Coulomb friction, was dropped on unseen gains, and
+the gain scale that had also passed that round was never tried again)."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from helom.sim2real.fit import FitResult
+from helom.sim2real.selection import Selector
+
+
+class Scripted(Selector):
+    """A Selector whose forward selection and held-out-point test follow a script."""
+
+    def __init__(self, forwards, keeps, resume=True):
+        self.opts = SimpleNamespace(resume=resume, explain_min=0.5)
+        self.log = lambda *a: None
+        self.forwards, self.keeps = list(forwards), dict(keeps)
+        self.calls = []
+        self.engine = SimpleNamespace(refine=lambda pv, cfgs: (np.zeros(1), None))
+        self.pv = None
+        self.kept_fit = None
+
+    def gm(self, sse):
+        return np.array([0.1])  # validation MSE of any named set (nominal: 1.0)
+
+    def forward(self, start=None, banned=()):
+        self.calls.append((None if start is None else tuple(start.effects), tuple(banned)))
+        named = self.forwards.pop(0)
+        return named, {"j0": {e: {} for e in named}}, 1.0, 0.1
+
+    def heldout_points(self, current, cfg):
+        kept = self.keeps.get(tuple(current), tuple(current))
+        self.kept_fit = FitResult(kept, {"j0": {e: {} for e in kept}}, 0.0, len(kept), [])
+        tests = [{"set": list(current), "effects": []}]
+        return (
+            kept,
+            self.kept_fit.config if kept != tuple(current) else cfg,
+            {"tests": tests, "kept": list(kept)},
+        )
+
+
+def test_resumes_without_the_dropped_effect_and_retests_what_it_adds():
+    sel = Scripted(
+        forwards=[("coulomb_friction", "torque_limit"), ("coulomb_friction", "gain_scale")],
+        keeps={("coulomb_friction", "torque_limit"): ("coulomb_friction",)},
+    )
+    res = sel.run()
+    assert sel.calls == [(None, ()), (("coulomb_friction",), ("torque_limit",))]
+    assert res["named"] == ["coulomb_friction", "gain_scale"]
+    assert res["tried"] == ["coulomb_friction", "torque_limit", "gain_scale"]
+    ops = res["operating_points"]
+    assert [t["set"] for t in ops["tests"]] == [
+        ["coulomb_friction", "torque_limit"],
+        ["coulomb_friction", "gain_scale"],
+    ]
+    assert ops["kept"] == ["coulomb_friction", "gain_scale"]
+    assert ops["resumed"] == [
+        {
+            "from": ["coulomb_friction"],
+            "without": ["torque_limit"],
+            "named": ["coulomb_friction", "gain_scale"],
+        }
+    ]
+
+
+def test_banned_effects_accumulate_until_nothing_is_dropped():
+    sel = Scripted(
+        forwards=[("delay",), ("backlash",), ()],
+        keeps={("delay",): (), ("backlash",): ()},
+    )
+    res = sel.run()
+    # from nothing each time, each pass without every effect dropped so far
+    assert sel.calls == [(None, ()), ((), ("delay",)), ((), ("delay", "backlash"))]
+    assert res["named"] == [] and res["config"] == {}
+    assert [r["named"] for r in res["operating_points"]["resumed"]] == [["backlash"], []]
+
+
+def test_without_resume_the_kept_set_stands():
+    sel = Scripted(
+        forwards=[("coulomb_friction", "torque_limit")],
+        keeps={("coulomb_friction", "torque_limit"): ("coulomb_friction",)},
+        resume=False,
+    )
+    res = sel.run()
+    assert sel.calls == [(None, ())]
+    assert res["named"] == ["coulomb_friction"] and res["operating_points"]["resumed"] == []
