@@ -25,7 +25,9 @@ Robustness (HeLoM policy only):
                   folder), the episodes split evenly over them; only their friction and the ground's
                   are randomized.
 Prints the table with the paper's values beside ours and writes everything to --out (JSON); each
-method's result also holds per-object success rates ("per_object"). The evaluation is helom.eval.push.
+method's result also holds per-object success rates ("per_object") and how often each front foot touched
+the object ("front_foot_contact": share of the steps, successes and failures apart). The evaluation is
+helom.eval.push.
 """
 
 from __future__ import annotations

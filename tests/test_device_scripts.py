@@ -162,7 +162,10 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
     seed = tmp_path / ".device/resume/ctrl_axes_p/model_light.pt"
-    assert seed.read_bytes() == b"parent" and "starts from ctrl_axes's committed checkpoint" in r.stdout
+    assert (
+        seed.read_bytes() == b"parent"
+        and "starts from assets/checkpoints/ctrl_axes/model_light.pt" in r.stdout
+    )
     args = (out / "runs_args").read_text().splitlines()
     assert args[0] == "ctrl_axes_p" and "--env rewards.sigma_p=0.005" in args[1]
     # a warm run of its own: the parent is not copied again
@@ -186,6 +189,18 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
     with tarfile.open(out / "controller_evals.tar.gz") as t:
         assert "evals/eval_ctrl_axes_p.json" in t.getnames()
     assert (tmp_path / "runs/eval_tracking_ctrl_axes_p.json").read_text() == "{}"
+    # a fine-tune of a fine-tune: its parent's warm checkpoint on this machine; none anywhere: stop
+    env.update(VARIANTS="ctrl_axes_p2", EVAL="")
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert (
+        r.returncode == 0
+        and "ctrl_axes_p2: starts from" in r.stdout
+        and "runs/ctrl_axes_p/model_1100.pt" in r.stdout
+    )
+    assert (tmp_path / ".device/resume/ctrl_axes_p2/model_light.pt").read_bytes() == b"own"
+    env["VARIANTS"] = "ctrl_axes_tight_p2"
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "train ctrl_axes_tight_p first" in r.stdout
     env["VARIANTS"] = "ctrl_nope"
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "unknown variant ctrl_nope" in r.stdout

@@ -171,6 +171,28 @@ def per_object(ep: FirstEpisodes, primitive: bool) -> dict:
     }
 
 
+def contact_summary(ep: FirstEpisodes) -> dict:
+    """How the planner pushes (issue 14: why learning stalls): the share of each episode's control
+    steps with a front foot on the object (L1 left, L2 right; the paper's leg pushes), its mean over
+    all, successful and failed episodes (in %), and how many episodes never touched the object with
+    a front foot (walking into it with the body, or never reaching it)."""
+    from helom.envs.planner import OUTCOME_SUCCESS
+
+    share = 100.0 * ep.foot_contact_share
+    ok = ep.outcome == OUTCOME_SUCCESS
+
+    def mean(mask: torch.Tensor) -> list[float] | None:
+        return [round(float(x), 2) for x in share[mask].mean(0)] if bool(mask.any()) else None
+
+    return {
+        "feet": ["left front", "right front"][: share.shape[1]],
+        "share_pct": mean(torch.ones_like(ok)),
+        "share_pct_success": mean(ok),
+        "share_pct_failure": mean(~ok),
+        "no_foot_contact_pct": 100.0 * float((share.sum(1) == 0).float().mean()),
+    }
+
+
 def evaluate_episodes(
     planner,
     controller,
@@ -188,7 +210,8 @@ def evaluate_episodes(
     verbose: bool = True,
 ) -> dict:
     """`episodes` first episodes of fresh worlds (batches of `num_envs`, default all at once): outcome
-    counts, success rate, mean time of the successes, where the objects ended, per-object success.
+    counts, success rate, mean time of the successes, where the objects ended, per-object success,
+    front-foot contact with the object.
 
     friction_combine: the object-ground friction rule, default the planner's training setting."""
     from helom.envs.planner import OUTCOME_NAMES, OUTCOME_SUCCESS, trained_friction_combine
@@ -240,6 +263,7 @@ def evaluate_episodes(
     if int((outcome < 0).sum()):
         res["unfinished"] = int((outcome < 0).sum())
     res["per_object"] = per_object(ep, env.primitive)
+    res["front_foot_contact"] = contact_summary(ep)
     if verbose:
         print_method(label, res)
     return res

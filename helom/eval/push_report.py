@@ -17,6 +17,11 @@ def print_method(label: str, res: dict) -> None:
         f"|yaw error| at the end {ge['final_yaw_error_deg_median']:.0f} deg",
         flush=True,
     )
+    c = res.get("front_foot_contact")
+    if c and c["share_pct"] is not None:
+        feet = ", ".join(f"{f} {v:.1f} %" for f, v in zip(c["feet"], c["share_pct"], strict=True))
+        none = f"none in {c['no_foot_contact_pct']:.0f} % of the episodes"
+        print(f"  {'':40s} front foot on the object: {feet} of the steps; {none}")
 
 
 def print_table(results: dict) -> None:

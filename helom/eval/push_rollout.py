@@ -65,6 +65,9 @@ class Rollout:
     """(n, 3) float: each world's object extents at the start (irregular: bounding box)."""
     target: torch.Tensor
     """(n, 3) float: each world's first target (x, y, yaw; an ended episode's reset draws a new one)."""
+    foot_contact_steps: torch.Tensor
+    """(n, nfoot) float: control steps of each world's first episode after which that front foot
+    (L1 = left, L2 = right) touched the object (the contact flags after a step; a reset zeroes them)."""
     geom_size: torch.Tensor | None = None
     """(nworld or 1, ngeom, 3) the model's geom sizes at the start (traces only: their renders)."""
     qpos: torch.Tensor | None = None
@@ -155,12 +158,14 @@ def rollout(
             "object_params": env.object_params_t.clone(),
             "object_size": env.object_size_t.clone(),
             "target": env.target_t.clone(),
+            "foot_contact_steps": torch.zeros((n, env.priv.nfoot), device=dev),
             "geom_size": wp.to_torch(sim.m.geom_size).clone() if record_states else None,
             "qpos": None,
             "contact": None,
             "pre_disturb_qpos": None,
         }
-        contact_t = env.priv.contact_torch if record_states else None
+        contact_t = env.priv.contact_torch  # front-foot / object flags after each step
+        in_first = torch.ones(n, dtype=torch.bool, device=dev)  # the world's first episode runs
         if record_states:
             b["qpos"] = torch.zeros((steps + 1, n, nq), device=dev)
             b["qpos"][0] = qpos_t
@@ -190,6 +195,8 @@ def rollout(
                     turn=turn,
                 )
             b["done"][i] = done
+            b["foot_contact_steps"] += contact_t * in_first[:, None]  # how the planner pushes (issue 14)
+            in_first &= ~done
             b["outcome"][i] = env.last_outcome_t
             b["end_time"][i] = env.last_time_t
             b["reached"][i] = env.reached_t != 0
@@ -238,6 +245,8 @@ class FirstEpisodes:
     start_yaw_error: torch.Tensor
     object_type: torch.Tensor
     object_params: torch.Tensor
+    foot_contact_share: torch.Tensor
+    """(n, nfoot): share of the episode's control steps after which that front foot touched the object."""
 
 
 def first_episodes(r: Rollout) -> FirstEpisodes:
@@ -259,6 +268,7 @@ def first_episodes(r: Rollout) -> FirstEpisodes:
         start_yaw_error=r.yaw_error[0],
         object_type=r.object_type,
         object_params=r.object_params,
+        foot_contact_share=r.foot_contact_steps / torch.where(ended, first + 1, r.steps)[:, None],
     )
 
 

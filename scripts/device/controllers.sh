@@ -29,15 +29,24 @@ for v in ${VARIANTS:-ctrl_axes_p ctrl_axes_tight_p}; do
     # sigma_p 0.005 (0.135 there; the committed controller learned foot x / y to 3 mm with it).
     ctrl_axes_p) runs+=(ctrl_axes_p "$AXES --env rewards.sigma_p=0.005") parent=ctrl_axes ;;
     ctrl_axes_tight_p) runs+=(ctrl_axes_tight_p "$TIGHT --env rewards.sigma_p=0.005") parent=ctrl_axes_tight ;;
-    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p)"; exit 2 ;;
+    # Then, once the feet follow their targets: 0.005 leaves a 13 mm error 97 % of the reward (the
+    # committed controller kept a constant 11-14 mm foot z error with it; paper 8 mm), 0.002 88 %.
+    ctrl_axes_p2) runs+=(ctrl_axes_p2 "$AXES --env rewards.sigma_p=0.002") parent=ctrl_axes_p ;;
+    ctrl_axes_tight_p2) runs+=(ctrl_axes_tight_p2 "$TIGHT --env rewards.sigma_p=0.002") parent=ctrl_axes_tight_p ;;
+    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2)"; exit 2 ;;
   esac
   # A fine-tune with no checkpoint of its own yet (none warm, carried or committed) starts from its
-  # parent's committed light checkpoint: runs.sh continues it from the parent's iteration.
+  # parent's newest: this machine's run, else the committed light checkpoint; runs.sh continues it
+  # from the parent's iteration. No parent checkpoint: stop (it would train from scratch).
   seed=${RESUME_ROOT:-.device/resume}/$v
   if [ -n "$parent" ] && ! ls "${RUNS_ROOT:-/tmp/runs}/$v"/model_*.pt >/dev/null 2>&1 \
     && [ ! -f "$seed/model_light.pt" ] && [ ! -f "${LANDED_ROOT:-assets/checkpoints}/$v/model_light.pt" ]; then
-    mkdir -p "$seed" && cp "${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt" "$seed/" \
-      && echo "$v: starts from $parent's committed checkpoint"
+    src=$(ls -t "${RUNS_ROOT:-/tmp/runs}/$parent"/model_*.pt 2>/dev/null | head -1)
+    [ -n "$src" ] || src=${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt
+    if [ ! -f "$src" ]; then
+      echo "VARIANTS: $v fine-tunes $parent, which has no checkpoint here or committed: train $parent first"; exit 2
+    fi
+    mkdir -p "$seed" && cp "$src" "$seed/model_light.pt" && echo "$v: starts from $src"
   fi
 done
 SNAP_EVERY=${SNAP_EVERY:-250} bash scripts/device/runs.sh "${runs[@]}"

@@ -76,8 +76,11 @@ def test_first_episodes_picks_each_worlds_first_end():
         object_params=torch.zeros((n, 18)),
         object_size=torch.zeros((n, 3)),
         target=torch.zeros((n, 3)),
+        foot_contact_steps=torch.tensor([[1.0, 0.0], [3.0, 1.0], [0.0, 2.0]]),
     )
     ep = first_episodes(r)
+    # shares of each first episode's steps: 2, 3 and (never ended) all 4 of them
+    torch.testing.assert_close(ep.foot_contact_share, torch.tensor([[0.5, 0.0], [1.0, 1 / 3], [0.0, 0.5]]))
     assert ep.outcome.tolist() == [int(ramp[1, 0]) % 4, int(ramp[2, 1]) % 4, -1]
     assert ep.time[:2].tolist() == [ramp[1, 0], ramp[2, 1]] and math.isnan(ep.time[2])
     assert ep.final_distance.tolist() == [ramp[1, 0] + 100, ramp[2, 1] + 100, ramp[0, 2] + 100]
@@ -92,10 +95,13 @@ def test_table_episodes_success_and_time_match_the_record(policies, host_copies)
 
     planner, controller = policies
     env = make_env(controller, 2, "cpu", 3, episode_seconds=0.2, friction_combine="max")
-    r = rollout(env, planner, env.max_episode_length + 1, setup=lambda e: setup_scenarios(e, SCENARIOS))
+    setup = lambda e: setup_scenarios(e, SCENARIOS)  # noqa: E731
+    r = rollout(env, planner, env.max_episode_length + 1, setup=setup, record_states=True)
     assert len(host_copies) == 1  # one copy to the host for the whole batch
     ep = first_episodes(r)
     first_end = r.done.to(torch.int8).argmax(0)
+    for w in range(2):  # the contact count is the recorded flags' sum over the first episode
+        torch.testing.assert_close(r.foot_contact_steps[w], r.contact[1 : int(first_end[w]) + 2, w].sum(0))
     assert bool(r.done.any(0).all())
     assert ep.outcome.tolist() == [OUTCOME_SUCCESS, OUTCOME_TIMEOUT]
     assert first_end.tolist() == [0, env.max_episode_length - 1]
@@ -130,7 +136,7 @@ def test_traces_hold_after_success_and_match_the_distances(policies, host_copies
 
 def test_per_object_groups_count_every_episode():
     from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
-    from helom.eval.push import per_object
+    from helom.eval.push import contact_summary, per_object
     from helom.eval.push_rollout import FirstEpisodes
     from helom.objects import BOX, CYLINDER
 
@@ -149,7 +155,11 @@ def test_per_object_groups_count_every_episode():
         start_yaw_error=torch.zeros(n),
         object_type=torch.tensor([BOX, CYLINDER] * 3, dtype=torch.int32),
         object_params=params,
+        foot_contact_share=torch.tensor([[0.5, 0.1]] * 3 + [[0.0, 0.0]] * 2 + [[0.0, 0.2]]),
     )
+    c = contact_summary(ep)
+    assert c["share_pct_success"] == [50.0, 10.0] and c["share_pct_failure"] == [0.0, pytest.approx(6.67)]
+    assert c["no_foot_contact_pct"] == pytest.approx(100 / 3) and c["feet"] == ["left front", "right front"]
     out = per_object(ep, primitive=True)
     assert {k: v["episodes"] for k, v in out["shape"].items()} == {"box": 3, "cylinder": 3}
     assert out["shape"]["box"]["success_rate"] == pytest.approx(200 / 3)
