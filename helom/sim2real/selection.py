@@ -118,6 +118,11 @@ def _spread(segs: list, n: int) -> list:
     return [segs[int(i)] for i in np.linspace(0, len(segs) - 1, n).round().astype(int)]
 
 
+def _no_effects() -> FitResult:
+    """The nominal model as a fitted set: where forward selection starts (or resumes from nothing)."""
+    return FitResult((), {}, np.nan, 0, [])
+
+
 class Selector:
     """Forward selection with swaps on held-out segments, then the held-out operating-point test."""
 
@@ -268,8 +273,6 @@ class Selector:
         resume from this fitted set (after step 2 dropped an effect) with the `banned` effects left
         out of the library; rounds are numbered on from the earlier pass."""
         o, log = self.opts, self.log
-        sse0, _ = self.engine.refine(self.pv, [{}])
-        val_nominal = float(self.gm(sse0)[0])
         if start is None:
             library = [e for e in EFFECT_NAMES if e in o.effects] if o.effects else list(EFFECT_NAMES)
             # identifiability: servo_damping only with servo-off training samples (effects.offered)
@@ -278,19 +281,15 @@ class Selector:
                 log(f"{e} is not a candidate: {why}")
             self.library = library
             self.long_nominal = self.long_mse({})
-            current: tuple[str, ...] = ()
-            cur_cfg: Config = {}
-            seg_cur, cur_val, cur_long, n_cur = (
-                self.pv.segment_mse(sse0)[0],
-                val_nominal,
-                self.long_nominal,
-                0,
-            )
-        else:
-            current, cur_cfg, n_cur = tuple(start.effects), start.config, start.n_params
-            sse_s, _ = self.engine.refine(self.pv, [cur_cfg])
-            seg_cur, cur_val = self.pv.segment_mse(sse_s)[0], float(self.gm(sse_s)[0])
-            cur_long = self.long_mse(cur_cfg)
+            start = _no_effects()
+        # the start set's validation (the nominal model's on the first pass: kept for every pass)
+        current, cur_cfg, n_cur = tuple(start.effects), start.config, start.n_params
+        sse_s, _ = self.engine.refine(self.pv, [cur_cfg])
+        seg_cur, cur_val = self.pv.segment_mse(sse_s)[0], float(self.gm(sse_s)[0])
+        if not current:
+            self.val_nominal = cur_val
+        val_nominal = self.val_nominal
+        cur_long = self.long_mse(cur_cfg) if current else self.long_nominal
         cur_score = cur_val * (1 + o.penalty * n_cur)
         library = [e for e in self.library if e not in banned]
         sigma = np.sqrt(self.eps2)
@@ -496,7 +495,7 @@ class Selector:
                 break
             banned += dropped
             self.log(f"forward selection resumes from {list(current) or 'nothing'} without {list(banned)}")
-            start = self.kept_fit if current else FitResult((), {}, np.nan, 0, [])
+            start = self.kept_fit if current else _no_effects()
             named, cfg_new, _, _ = self.forward(start, banned)
             points["resumed"].append({"from": list(current), "without": list(banned), "named": list(named)})
             if set(named) == set(current):

@@ -80,7 +80,8 @@ def land(archive: Path, dest: Path) -> dict:
             for f in (src / "export").iterdir():
                 if f.name not in LEFT_OUT:
                     shutil.copy2(f, dest / "export" / f.name)
-            (dest / "export" / "policy.onnx").unlink(missing_ok=True)  # an earlier landing's: stale now
+            for name in LEFT_OUT:  # an earlier landing's copy is stale now
+                (dest / "export" / name).unlink(missing_ok=True)
         added: list[str] = []
         if (src / "train.log").is_file():
             old = (dest / "train.log").read_text().splitlines() if (dest / "train.log").is_file() else []

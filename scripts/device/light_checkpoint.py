@@ -43,7 +43,6 @@ def light_copy(src: Path, dst: Path, full: bool = False) -> Path:
         raise CheckpointError(f"{src}: not a {CHECKPOINT_FORMAT} checkpoint (no matching 'format' key)")
     if not full:
         ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
-    if not full:
         _moments_bf16(ckpt.get("alg", {}))
     rng = ckpt.get("rng", {})
     if isinstance(rng.get("numpy"), tuple):  # legacy np.random.get_state(): (name, uint32 keys, pos, ...)
