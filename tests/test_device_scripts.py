@@ -264,3 +264,8 @@ def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_
     args = (out / "runs_args").read_text().splitlines()
     assert args[0::2] == ["planner", "planner_no_curriculum"] and "--num-envs 2048" in args[1]
     assert "--no-curriculum" in args[3]
+    env["PLANNERS"] = "planner planner_nope"
+    r = subprocess.run(
+        ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
+    assert r.returncode == 2 and "PLANNERS: unknown run planner_nope" in r.stdout

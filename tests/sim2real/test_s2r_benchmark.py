@@ -222,3 +222,8 @@ def test_score_finds_a_shared_parameter_under_its_owner():
     by = {(p["effect"], p["param"]): p for p in res["params"]}
     assert by["backlash", "rotor_inertia"]["fitted"] == 0.0033 and by["backlash", "width"]["fitted"] == 0.048
     assert abs(by["backlash", "rotor_inertia"]["rel_error"] - 0.175) < 1e-9
+
+    # a truth parameter no named effect reports: a clear error naming it, not a bare KeyError
+    rep["effects"] = [{"name": "backlash", "params": {"width": {"j0": 0.048}}}]
+    with pytest.raises(KeyError, match="backlash.rotor_inertia is in neither"):
+        score(case, rep)
