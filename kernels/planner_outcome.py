@@ -29,6 +29,7 @@ def planner_outcome(
     dt: float,
     end_on_success_in: wp.array[int],
     episode_step_in: wp.array[int],
+    episode_start_in: wp.array[int],
     fall_in: wp.array[int],
     success_in: wp.array[int],
     tilt_in: wp.array[int],
@@ -57,7 +58,7 @@ def planner_outcome(
     step_success_out[worldid] = ok
     if ok != 0 and reached_out[worldid] == 0:
         reached_out[worldid] = 1
-        success_time_out[worldid] = float(step) * dt
+        success_time_out[worldid] = float(step - episode_start_in[worldid]) * dt
     end_ok = int(0)  # noqa: UP018 (Warp: dynamic, not constant)
     if ok != 0 and end_on_success_in[0] != 0:
         end_ok = 1
@@ -86,6 +87,7 @@ def finish_planner_episodes(
     fall_in: wp.array[int],
     tilt_in: wp.array[int],
     episode_step_in: wp.array[int],
+    episode_start_in: wp.array[int],
     episode_sum_in: wp.array2d[float],
     distance_in: wp.array[float],
     yaw_error_in: wp.array[float],
@@ -112,7 +114,7 @@ def finish_planner_episodes(
     last_valid_out[worldid] = 1.0
     last_outcome_out[worldid] = outcome
     last_time_out[worldid] = success_time_in[worldid]
-    last_length_out[worldid] = episode_step_in[worldid]
+    last_length_out[worldid] = episode_step_in[worldid] - episode_start_in[worldid]
     last_distance_out[worldid] = distance_in[worldid]
     last_yaw_error_out[worldid] = yaw_error_in[worldid]
     for k in range(episode_sum_in.shape[1]):

@@ -12,7 +12,8 @@ the object is within 0.05 m and 5 deg of the target before 25 s; the average com
 over the successful episodes. Every method sees the same episodes (same seed, same world layout).
 `--policy` / `--ablation-dirs` take an export folder, a run folder (its export/policy.pt), a
 policy.pt or a checkpoint model_<it>.pt; ablation keys may be left out when the folder name holds
-one (e.g. runs/planner_no_smoothness).
+one (e.g. runs/planner_no_smoothness). Without `--controller` each planner runs with the controller
+it was trained on (its policy.json's env.controller.source).
 
 Robustness (HeLoM policy only):
   --disturb   the object is pushed sideways (perpendicular to its path to the target) by U(0.2, 0.4) m
@@ -63,8 +64,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--controller",
         type=Path,
-        required=True,
-        help="frozen controller: export folder, policy.pt or checkpoint",
+        default=None,
+        help="frozen controller: export folder, policy.pt or checkpoint (default: the one each planner "
+        "was trained on, named in its policy.json)",
     )
     p.add_argument("--episodes", type=int, default=1000)
     p.add_argument("--device", default="cuda", help="cpu, cuda or cuda:N")
@@ -139,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
             ood=a.ood,
             save=save,
         )
-    except NoIrregularObjects as e:
+    except (NoIrregularObjects, ValueError) as e:
         sys.exit(f"error: {e}")
     print(f"results: {out}")
     return 0

@@ -45,7 +45,9 @@ def has_display() -> bool:
 
 def resolve_policy(path: Path) -> tuple[Path, dict, str]:
     """(policy.pt, its sidecar as a dict, "controller" or "planner")."""
-    pt = path / "policy.pt" if path.is_dir() else path
+    pt = path
+    if path.is_dir():  # an export folder, or a run folder with export/ (a landed training run)
+        pt = path / "policy.pt" if (path / "policy.pt").is_file() else path / "export" / "policy.pt"
     side = pt.with_suffix(".json")
     if not pt.is_file():
         raise SystemExit(f"play.py: {pt}: no policy file")

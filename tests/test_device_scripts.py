@@ -1,6 +1,7 @@
 """scripts/device/runs.sh on the CPU: the packing the GPU sessions rely on (device time is scarce, so a
 broken script must fail here first)."""
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -269,3 +270,49 @@ def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_
         ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     assert r.returncode == 2 and "PLANNERS: unknown run planner_nope" in r.stdout
+
+
+def test_planners_sh_continues_a_planner_on_the_controller_it_was_trained_on(tmp_path):
+    out = _stub_device_tree(tmp_path, "planners.sh")
+    _committed_controller(tmp_path, "ctrl_a", foot_y_error=0.066)
+    _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)  # the pick, were the run new
+    side = tmp_path / "assets/checkpoints/planner/export/policy.json"
+    side.parent.mkdir(parents=True)
+    side.write_text(
+        json.dumps({"env": {"controller": {"source": "assets/checkpoints/ctrl_a/export/policy.pt"}}})
+    )
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs")}
+    env.update(EVAL_S="5", EVAL_ROBUST_S="5", EVAL_IRREGULAR_S="5")
+    cmd = ["bash", "scripts/device/planners.sh"]
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert "controller for the planners: assets/checkpoints/ctrl_a/export/policy.pt" in r.stdout, r.stdout
+    assert "--controller assets/checkpoints/ctrl_a/export/policy.pt" in (out / "runs_args").read_text()
+    r = subprocess.run(cmd, cwd=tmp_path, env={**env, "REPICK": "1"}, capture_output=True, text=True)
+    assert "controller for the planners: assets/checkpoints/ctrl_b/export/policy.pt" in r.stdout, r.stdout
+
+
+def test_land_run_names_the_committed_controller_in_a_planner_sidecar(tmp_path, monkeypatch):
+    # A planner trained on the GPU machine names its controller by the machine's run path; landed,
+    # the sidecar must name the committed folder (eval_push and make_figures pair them by it), and a
+    # run that is not landed here is left as it is and reported.
+    spec = importlib.util.spec_from_file_location("land_run", ROOT / "scripts/device/land_run.py")
+    land_run = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(land_run)
+    monkeypatch.setattr(land_run, "ROOT", tmp_path)
+    (tmp_path / "assets/checkpoints/ctl/export").mkdir(parents=True)
+    dest = tmp_path / "assets/checkpoints/planner"
+    (dest / "export").mkdir(parents=True)
+    side = {
+        "env": {"controller": {"source": "/tmp/runs/ctl/export/policy.pt"}},
+        "other": "/tmp/runs/gone/x.pt",
+    }
+    (dest / "export" / "policy.json").write_text(json.dumps(side))
+    (dest / "train_config.json").write_text(json.dumps({"controller": "/tmp/runs/ctl/export/policy.pt"}))
+    rewritten, left = land_run.commit_paths(dest)
+    got = json.loads((dest / "export" / "policy.json").read_text())
+    assert got["env"]["controller"]["source"] == "assets/checkpoints/ctl/export/policy.pt"
+    assert got["other"] == "/tmp/runs/gone/x.pt" and left == ["/tmp/runs/gone/"]
+    assert json.loads((dest / "train_config.json").read_text())["controller"].startswith(
+        "assets/checkpoints/ctl/"
+    )
+    assert rewritten == ["/tmp/runs/ctl/ -> assets/checkpoints/ctl/"]

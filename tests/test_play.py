@@ -13,7 +13,7 @@ from helom import ASSETS
 from scripts import play
 
 CONTROLLER = ASSETS / "checkpoints" / "controller"
-PLANNER = ASSETS / "checkpoints" / "planner"
+PLANNER = ASSETS / "checkpoints" / "planner" / "export"
 SMALL = ["--width", "64", "--height", "48", "--no-viewer"]
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")

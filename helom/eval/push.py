@@ -114,6 +114,7 @@ def make_env(
         use_curriculum=False,
         end_on_success=True,
         log_stats=False,
+        stagger_episodes=False,
         objects=objects or ObjectRanges(),
         irregular_object=None if irregular is None else str(irregular),
         termination=PlannerTerminationConfig(episode_length_s=episode_seconds),
@@ -271,7 +272,7 @@ def evaluate_episodes(
 
 def evaluate(
     policies: Mapping[str, Path],
-    controller_path: Path,
+    controller_path: Path | None,
     *,
     episodes: int,
     device: str,
@@ -284,8 +285,11 @@ def evaluate(
     save: Callable[[dict, bool], None] | None = None,
 ) -> dict:
     """Table I over `policies` ({TABLE_I key: policy path}, "helom" required), then the robustness
-    tests on HeLoM's planner. `save(results, complete)` runs after every method (a run cut short
-    keeps what it measured) and at the end. Returns the results (scripts/eval_push.py's JSON)."""
+    tests on HeLoM's planner. Every planner runs with `controller_path`, or when None with the
+    controller it was trained on (its sidecar). `save(results, complete)` runs after every method
+    (a run cut short keeps what it measured) and at the end. Returns the results (scripts/eval_push.py's
+    JSON)."""
+    from helom.envs.planner import trained_controller
     from helom.envs.planner_train import load_frozen_policy
 
     if "helom" not in policies:
@@ -297,14 +301,25 @@ def evaluate(
     if bad:
         raise ValueError(f"helom/eval/push.py evaluate: unknown --ood kinds {bad}, expected {OOD_KINDS}")
     save = save or (lambda results, complete: None)
-    controller = load_frozen_policy(controller_path, device)
+    planners = {k: load_frozen_policy(policies[k], device) for k in TABLE_I if k in policies}
+    paths = {}
+    for key, planner in planners.items():
+        paths[key] = controller_path or trained_controller(planner)
+        if paths[key] is None:
+            raise ValueError(
+                f"helom/eval/push.py evaluate: {policies[key]}: its sidecar names no controller that is here "
+                "(env.controller.source); pass the controller it was trained on (--controller)"
+            )
+    loaded = {p: load_frozen_policy(p, device) for p in set(paths.values())}
+    controllers = {key: loaded[p] for key, p in paths.items()}
     results: dict = {
         "config": {
             "episodes": episodes,
             "seed": seed,
             "device": device,
             "episode_seconds": episode_seconds,
-            "controller": str(controller_path),
+            "controller": str(paths["helom"]),
+            "controllers": {k: str(v) for k, v in paths.items()},
             "policies": {k: str(v) for k, v in policies.items()},
         },
         "table_i": {},
@@ -317,16 +332,14 @@ def evaluate(
         "friction_combine": friction_combine,
     }
     print(f"Table I: {episodes} episodes per method on {device}")
-    planners = {}
     for key, (name, p_sr, p_t) in TABLE_I.items():
         if key not in policies:
             continue
-        planners[key] = load_frozen_policy(policies[key], device)
-        res = evaluate_episodes(planners[key], controller, episodes, label=name, **common)
+        res = evaluate_episodes(planners[key], controllers[key], episodes, label=name, **common)
         results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
         save(results, False)
 
-    helom = planners["helom"]
+    helom, controller = planners["helom"], controllers["helom"]
     if disturb:
         print("Robustness: mid-push disturbance (Fig. 5)")
         res = evaluate_episodes(helom, controller, episodes, disturb=True, label="HeLoM, disturbed", **common)

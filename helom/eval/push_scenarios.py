@@ -79,6 +79,7 @@ def make_env(
         use_curriculum=False,
         end_on_success=False,
         log_stats=False,
+        stagger_episodes=False,
         irregular_object=irregular,
         friction_combine=friction_combine,
     )

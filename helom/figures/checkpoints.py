@@ -1,8 +1,9 @@
 """Where the committed checkpoints live, and the planner policy a figure runs (trained or untrained).
 
 Layout under the checkpoint root (default assets/checkpoints): `controller/policy.pt` (+ policy.json),
-`planner/policy.pt` (HeLoM) and `planner_<ablation>/policy.pt` for the four Table I ablations, the
-folder names `helom.envs.planner_train.ablation_name` gives their training runs.
+`planner/` (HeLoM) and `planner_<ablation>/` for the four Table I ablations, the folder names
+`helom.envs.planner_train.ablation_name` gives their training runs, each holding `export/policy.pt` (a
+landed training run) or `policy.pt`. Each planner runs with the controller its sidecar names.
 """
 
 from __future__ import annotations
@@ -32,7 +33,11 @@ RANDOM = "random"
 
 
 def planner_path(root: Path, key: str) -> Path:
-    return Path(root) / PLANNER_FOLDERS[key] / "policy.pt"
+    """Table I row `key`'s policy.pt: FOLDER/export/policy.pt (a training run landed by
+    scripts/device/land_run.py) when there, else FOLDER/policy.pt (an export folder)."""
+    folder = Path(root) / PLANNER_FOLDERS[key]
+    landed = folder / "export" / "policy.pt"
+    return landed if landed.is_file() else folder / "policy.pt"
 
 
 def find_planner(root: Path, key: str) -> Path | None:
@@ -87,12 +92,22 @@ def planner_for_figures(spec: str | None, root: Path, device: str, seed: int) ->
     return policy, label
 
 
+def controller_for(ctx, planner: FrozenPolicy) -> Path:
+    """The frozen controller `planner` runs with: --controller when given, else the one it was trained
+    on (its sidecar), else ctx.controller (the untrained stand-in, a sidecar naming none)."""
+    from helom.envs.planner import trained_controller
+
+    if ctx.controller_given:
+        return ctx.controller
+    return trained_controller(planner) or ctx.controller
+
+
 def push_policies(ctx) -> tuple[FrozenPolicy, str, FrozenPolicy]:
     """(planner, its label, frozen controller) for the push figures; Skip when no planner."""
     from helom.envs.planner_train import load_frozen_policy
 
     planner, label = planner_for_figures(ctx.planner, ctx.checkpoints, ctx.device, ctx.seed)
-    return planner, label, load_frozen_policy(ctx.controller, ctx.device)
+    return planner, label, load_frozen_policy(controller_for(ctx, planner), ctx.device)
 
 
 def planner_file(policy: FrozenPolicy) -> Path | None:

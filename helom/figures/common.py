@@ -87,6 +87,8 @@ class Context:
     seed: int
     sizes: Sizes
     controller: Path
+    """--controller, else assets/checkpoints/controller/policy.pt: Table II's PD-only column, the controller
+    walk, and the push parts' controller for a planner whose sidecar names none (see controller_given)."""
     checkpoints: Path
     """Root holding planner/ (HeLoM) and planner_no_<ablation>/ folders (each with policy.pt)."""
     planner: str | None
@@ -98,6 +100,9 @@ class Context:
     controller_acnet_all: Path = CONTROLLER_ACNET_ALL
     """Table II's AcNet-only controller policy.pt; a missing file is a "not available" column."""
     progress: bool = True
+    controller_given: bool = False
+    """--controller was passed: every part runs it. Otherwise each planner (Table I, Figs. 3-5) runs with
+    the controller it was trained on (helom.envs.planner.trained_controller)."""
     started: float = field(default_factory=time.time)
 
     @property

@@ -53,7 +53,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--seed", type=int, default=2024, help="seed of every evaluation / scenario")
-    p.add_argument("--controller", type=Path, default=CONTROLLER, help="exported controller policy.pt")
+    p.add_argument(
+        "--controller",
+        type=Path,
+        default=None,
+        help="exported controller policy.pt for every part (default: each planner's own, from its sidecar; "
+        f"Table II's PD column and the controller walk: {rel(CONTROLLER)})",
+    )
     p.add_argument(
         "--controller-hybrid",
         type=Path,
@@ -121,8 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     except DeviceError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    if not a.controller.is_file():
-        print(f"error: --controller {a.controller}: no such policy file", file=sys.stderr)
+    controller = a.controller or CONTROLLER
+    if not controller.is_file():
+        print(f"error: --controller {controller}: no such policy file", file=sys.stderr)
         return 2
     if a.planner not in (None, RANDOM) and not Path(a.planner).exists():
         print(f"error: --planner {a.planner}: no such file or folder", file=sys.stderr)
@@ -137,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
         quick=a.quick,
         seed=a.seed,
         sizes=_sizes(a, device),
-        controller=a.controller.resolve(),
+        controller=controller.resolve(),
+        controller_given=a.controller is not None,
         controller_hybrid=a.controller_hybrid.resolve(),
         controller_acnet_all=a.controller_acnet_all.resolve(),
         checkpoints=a.checkpoints.resolve(),

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from helom.eval.push import TABLE_I, evaluate_episodes
-from helom.figures.checkpoints import RANDOM, find_planner, planner_path
+from helom.figures.checkpoints import RANDOM, controller_for, find_planner, planner_path
 from helom.figures.common import Context, rel, write_json, write_text
 from helom.figures.tables import latex_table, markdown_table
 
@@ -48,8 +48,8 @@ def make(ctx: Context) -> dict:
     episodes = ctx.sizes.table1_episodes
     seconds = ctx.sizes.table1_seconds
     rows: dict[str, dict] = {}
-    checkpoints: dict = {"controller": ctx.controller}
-    controller = None
+    checkpoints: dict = {}
+    controllers: dict[Path, object] = {}  # each planner runs with the controller it was trained on
     for key, (method, paper_sr, paper_t) in TABLE_I.items():
         path, reason = _checkpoint_for(ctx, key)
         row = {"method": method, "paper_success_rate": paper_sr, "paper_avg_time_s": paper_t}
@@ -59,10 +59,13 @@ def make(ctx: Context) -> dict:
             continue
         from helom.envs.planner_train import load_frozen_policy
 
-        if controller is None:
-            controller = load_frozen_policy(ctx.controller, ctx.device)
         checkpoints[f"planner_{key}"] = path
         planner = load_frozen_policy(path, ctx.device)
+        ctl = controller_for(ctx, planner)
+        checkpoints[f"controller_{key}"] = ctl
+        if ctl not in controllers:
+            controllers[ctl] = load_frozen_policy(ctl, ctx.device)
+        controller = controllers[ctl]
         res = evaluate_episodes(
             planner,
             controller,
@@ -94,6 +97,16 @@ def make(ctx: Context) -> dict:
         "the end of the episode (ours only; not in the paper).",
         f'"{NOT_TRAINED}": no checkpoint of that method exists in this checkout (reason in table1.json).',
     ]
+    by_controller: dict[str, list[str]] = {}
+    for key, r in rows.items():
+        if f"controller_{key}" in checkpoints:
+            by_controller.setdefault(rel(checkpoints[f"controller_{key}"]), []).append(r["method"])
+    if by_controller:  # each planner's actions are commands for the controller it was trained on
+        notes.append(
+            "Frozen controller: "
+            + "; ".join(f"{', '.join(methods)}: {path}" for path, methods in by_controller.items())
+            + "."
+        )
     iters = sorted({r["iterations"] for r in rows.values() if r.get("iterations") is not None})
     if iters:  # a table of short runs must say so where it is read
         notes.append(

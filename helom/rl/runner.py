@@ -377,6 +377,9 @@ class OnPolicyRunner:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         env_state = self.env.state_dict() if hasattr(self.env, "state_dict") else None
+        # What the env has learned (e.g. curriculum levels): tiny, and kept by a light checkpoint,
+        # which drops the per-world state above (scripts/device/light_checkpoint.py).
+        progress = self.env.progress_state() if hasattr(self.env, "progress_state") else None
         state = {
             "format": CHECKPOINT_FORMAT,
             "iteration": self.iteration,
@@ -386,6 +389,7 @@ class OnPolicyRunner:
             "obs_history": self.obs_history.state_dict() if self.obs_history is not None else None,
             "episode_state": {"return": self._ep_return.clone(), "length": self._ep_length.clone()},
             "env": env_state,
+            "env_progress": progress,
             "rng": get_rng_state(),
             "config": config_to_dict(self.cfg),
             "metrics": self.metrics,
@@ -421,9 +425,15 @@ class OnPolicyRunner:
             self._ep_return.copy_(ckpt["episode_state"]["return"])
             self._ep_length.copy_(ckpt["episode_state"]["length"])
         else:
+            progress = ckpt.get("env_progress")
+            kept = progress is not None and hasattr(self.env, "load_progress_state")
+            if kept:
+                self.env.load_progress_state(progress)
             warnings.warn(
-                f"{path}: env state not restored (the env has no state_dict/load_state_dict): training "
-                "continues from the env's current state, so the resume is not bit-exact",
+                f"{path}: env state not restored (a light checkpoint, or an env without state_dict): "
+                "training continues from the env's current state"
+                + (" and the checkpoint's curriculum progress" if kept else "")
+                + ", so the resume is not bit-exact",
                 stacklevel=2,
             )
         set_rng_state(ckpt["rng"])

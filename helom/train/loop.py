@@ -41,20 +41,34 @@ def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=No
     t0, done = time.monotonic(), 0
     while done < iterations:
         n = min(chunk, iterations - done)
-        runner.learn(n)
-        done += n
+        t_chunk = time.monotonic()
+        records = runner.learn(n)
         if on_chunk is not None:
             on_chunk()
+        first, done = done == 0, done + n
         if max_minutes is None:
             continue
+        per_chunk = _next_chunk_minutes(time.monotonic() - t_chunk, records, n, chunk, first)
         spent = (time.monotonic() - t0) / 60
-        per_chunk = spent / (done / chunk)
         stop = spent + per_chunk > max_minutes
         if ctx is not None:
             stop = ctx.agree(stop)
         if stop:
             print(f"stopping after {done} iterations: {spent:.1f} of {max_minutes} minutes used")
             break
+
+
+def _next_chunk_minutes(seconds: float, records, n: int, chunk: int, first: bool) -> float:
+    """Minutes the next chunk of `chunk` iterations will take, from the one just run (`seconds` of wall
+    time for `n` iterations, their metric records). The run's first iteration carries Warp's kernel
+    compilation and the CUDA-graph capture (minutes on a bare machine, e.g. 2.4 of a 16384-env planner's
+    first 3.4); counted as a steady iteration it would end a short budget after one chunk, so the first
+    chunk's estimate scales its other iterations (with the chunk's save and export time) instead."""
+    if first and n > 1 and records:
+        r = records[0]
+        t_first = (r.get("Perf/collection_time") or 0.0) + (r.get("Perf/learn_time") or 0.0)
+        seconds = max(seconds - t_first, 0.0) * n / (n - 1)
+    return seconds * chunk / max(n, 1) / 60
 
 
 def train(runner, cfg: TrainConfig, log_dir: Path | None, ctx=None) -> None:

@@ -18,8 +18,8 @@ COMMON+=" --env commands.vy_range=[-0.45,0.45] --env commands.single_axis_prob=0
 COMMON+=" --env commands.stand_prob=0.1 --env commands.resample_steps=250"
 AXES="$COMMON --env rewards.sigma_xy=0.05 --env rewards.sigma_z=0.1"
 TIGHT="$COMMON --env rewards.sigma_xy=0.02 --env rewards.sigma_z=0.05"
-runs=()  # VARIANTS: which to train (the two foot fine-tunes by default)
-for v in ${VARIANTS:-ctrl_axes_p ctrl_axes_tight_p}; do
+runs=()  # VARIANTS: which to train (by default the next foot fine-tune of the planner's controller)
+for v in ${VARIANTS:-ctrl_axes_p2}; do
   parent=""
   case $v in
     ctrl_axes) runs+=(ctrl_axes "$AXES --env rewards.sigma_p=0.002") ;;
@@ -31,6 +31,8 @@ for v in ${VARIANTS:-ctrl_axes_p ctrl_axes_tight_p}; do
     ctrl_axes_tight_p) runs+=(ctrl_axes_tight_p "$TIGHT --env rewards.sigma_p=0.005") parent=ctrl_axes_tight ;;
     # Then, once the feet follow their targets: 0.005 leaves a 13 mm error 97 % of the reward (the
     # committed controller kept a constant 11-14 mm foot z error with it; paper 8 mm), 0.002 88 %.
+    # ctrl_axes_p (foot x / y / z 0.015 / 0.029 / 0.015 m) is committed with its light checkpoint;
+    # ctrl_axes_tight_p without one (it missed all three foot rows), so its p2 needs it retrained first.
     ctrl_axes_p2) runs+=(ctrl_axes_p2 "$AXES --env rewards.sigma_p=0.002") parent=ctrl_axes_p ;;
     ctrl_axes_tight_p2) runs+=(ctrl_axes_tight_p2 "$TIGHT --env rewards.sigma_p=0.002") parent=ctrl_axes_tight_p ;;
     *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2)"; exit 2 ;;

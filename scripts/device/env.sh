@@ -12,6 +12,7 @@ _warp_cache_dir() {
 }
 
 _cache_in=${WARP_CACHE_IN:-.device/warp_cache.tar.gz}
+[ -f "$_cache_in" ] || _cache_in=/root/.device-chunks/warp_cache.tar.gz  # kept by recv.sh from an earlier call
 if [ -f "$_cache_in" ]; then
   _dir=$(_warp_cache_dir)
   if [ -n "$_dir" ] && [ ! -f "$_dir/.from-carry" ]; then

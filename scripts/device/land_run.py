@@ -9,6 +9,8 @@ folder's; appends the archive's train.log lines for iterations the folder's trai
 yet (a warm machine's log repeats earlier calls, a bare machine's starts at the carried checkpoint);
 appends the call's ledger line (ledger_entry.json) to ledger.jsonl unless it is there already, so
 landing twice changes nothing.
+Rewrites the GPU machine's run paths in the sidecar and configs (/tmp/runs/NAME/) to the committed
+folders (assets/checkpoints/NAME/): a planner's sidecar then names its controller as committed.
 Refuses an archive whose checkpoint is older than the folder's (it would rewind the run), naming both.
 Committed, the folder's model_light.pt is what runs.sh continues on a bare machine (it travels in the tree).
 """
@@ -27,6 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))  # helom from this checkout, as light_checkpoint.py
 _IT = re.compile(r"^it (\d+)/\d+ \|")
+_DEVICE_RUN = re.compile(r"/tmp/runs/([A-Za-z0-9_.-]+)/")  # runs.sh's run folders on the GPU machine
 COPIED = ("model_light.pt", "model.json", "train_config.json", "training_curves.png")
 # every device call carries the whole working tree in 64 MiB beside a package chunk: the ONNX twin of
 # policy.pt (1.8 MB for the Controller) is left out of runs in progress; scripts/export_onnx.py DEST/export
@@ -52,6 +55,30 @@ def new_log_lines(old: list[str], new: list[str]) -> list[str]:
         if m and int(m.group(1)) <= done:
             start = i + 1
     return new[start:]
+
+
+def commit_paths(dest: Path) -> tuple[list[str], list[str]]:
+    """Rewrite the GPU machine's run paths (/tmp/runs/NAME/...) in dest's sidecar and configs to the
+    committed run folders (assets/checkpoints/NAME/...), so that a planner's sidecar names the
+    controller it was trained on as this checkout holds it. Returns (rewritten, left: runs not here)."""
+    rewritten: set[str] = set()
+    left: set[str] = set()
+
+    def swap(m: re.Match) -> str:
+        committed = f"assets/checkpoints/{m.group(1)}/"
+        if (ROOT / committed).is_dir():
+            rewritten.add(m.group(0) + " -> " + committed)
+            return committed
+        left.add(m.group(0))
+        return m.group(0)
+
+    for f in (dest / "export" / "policy.json", dest / "train_config.json", dest / "model.json"):
+        if f.is_file():
+            text = f.read_text()
+            new = _DEVICE_RUN.sub(swap, text)
+            if new != text:
+                f.write_text(new)
+    return sorted(rewritten), sorted(left)
 
 
 def land(archive: Path, dest: Path) -> dict:
@@ -82,6 +109,7 @@ def land(archive: Path, dest: Path) -> dict:
                     shutil.copy2(f, dest / "export" / f.name)
             for name in LEFT_OUT:  # an earlier landing's copy is stale now
                 (dest / "export" / name).unlink(missing_ok=True)
+        paths, unlanded = commit_paths(dest)
         added: list[str] = []
         if (src / "train.log").is_file():
             old = (dest / "train.log").read_text().splitlines() if (dest / "train.log").is_file() else []
@@ -101,7 +129,14 @@ def land(archive: Path, dest: Path) -> dict:
                     f.write(json.dumps(rec, sort_keys=True) + "\n")
                 span = f"{rec.get('iteration_start')}->{rec.get('iteration_end')}"
                 ledger = f"+ {rec.get('date')} {rec.get('device')} it {span}"
-    return {"name": name, "iteration": it_new, "log_lines": len(added), "ledger": ledger}
+    return {
+        "name": name,
+        "iteration": it_new,
+        "log_lines": len(added),
+        "ledger": ledger,
+        "paths": paths,
+        "unlanded": unlanded,
+    }
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -118,6 +153,10 @@ def main(argv: list[str] | None = None) -> None:
         f"{dest}: iteration {done['iteration']}, {done['log_lines']} train.log lines added, "
         f"ledger {done['ledger']}"
     )
+    for line in done["paths"]:
+        print(f"  sidecar path {line}")
+    for path in done["unlanded"]:
+        print(f"  warning: the sidecar names {path}, a run not landed here: land it, then land this again")
     print(
         f"commit {dest}: the next call's runs.sh continues run {name} from its model_light.pt "
         "(the working tree travels with every call)"

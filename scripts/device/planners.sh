@@ -32,13 +32,19 @@ for f, policy in found:
 print(best[1] if best else "")
 PY
 )
+# A planner run that is continued keeps the controller it was trained on (its committed sidecar names
+# it): its actions are commands for that controller. REPICK=1 trains on the pick instead.
+trained_on=$(python -c "import json; print(json.load(open('assets/checkpoints/planner/export/policy.json'))['env']['controller']['source'])" 2>/dev/null)
+if [ -z "${CONTROLLER:-}" ] && [ -z "${REPICK:-}" ] && [ -n "$trained_on" ] && [ -f "$trained_on" ]; then
+  CONTROLLER=$trained_on && echo "the planner continues on the controller it was trained on: $trained_on"
+fi
 C=${CONTROLLER:-$pick}
 C=${C:-assets/checkpoints/controller/policy.pt}
 echo "controller for the planners: $C"
 # The planner's CUDA graph: PlannerEnv falls back to eager steps with a RuntimeWarning if its capture
 # fails (grep the train.logs for "capture"), so no separate check spends the call's time on it.
 # FRICTION: the object-ground friction rule; "average" is PhysX's (the paper's simulator), see
-# assets/checkpoints/planner/README.md (the committed 50-iteration planners were trained with "max").
+# assets/checkpoints/planner/README.md (the 50-iteration ablation planners were trained with "max").
 # PLANNERS: which runs (HeLoM's alone by default, on 16384 envs: 320 k env steps/s on one H100, see
 # docs/PERFORMANCE.md; the four ablations later, each with the same env-step budget as HeLoM's final run).
 planners=(${PLANNERS:-planner})

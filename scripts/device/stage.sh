@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Stage the Python packages the GPU machine lacks (warp-lang, mujoco, mujoco-warp, ...) as compressed
-# chunks of CHUNK_MB (default 20) MiB, one chunk per call. The workplace's own stage script (the device
-# tool's notes) splits at 40 MiB in three chunks; every call also carries the whole working tree within
-# 64 MiB, and this tree holds the committed light checkpoints of runs in progress (about 9 MB each), so
-# its chunks are smaller and more: about 108 MiB in 6 calls of 20 MiB, the last one 8 MiB (it travels
-# beside the Warp kernel cache, 8.5 MiB, and the command).
+# chunks of CHUNK_MB MiB, one chunk per call. The workplace's own stage script (the device tool's notes)
+# splits at 40 MiB in three chunks; every call also carries the whole working tree within 64 MiB, and
+# this tree holds the committed light checkpoints of runs in progress (7-8 MB each), so the default
+# chunk is what the tree leaves of 60 MiB (8 to 40): about 108 MiB in 7 calls of 17 MiB for a 43 MiB
+# tree. The Warp kernel cache (.device/warp_cache.tar.gz, 8-14 MiB) rides with the last, smaller chunk
+# when it fits, else in a call of its own (recv.sh keeps it on the machine for the calls after).
 #
 #   bash scripts/device/stage.sh        # writes .device/c0 ... .device/cN (git-excluded), prints the calls
 # then back to back (a machine stays warm ~30 s between calls):
@@ -15,7 +16,9 @@
 set -euo pipefail
 root=$(pwd)
 out="$root/.device"
-mb=${CHUNK_MB:-20}
+tree=$(git ls-files -co --exclude-standard -z | du -cb --files0-from=- 2>/dev/null | tail -1 | cut -f1)
+tree_mb=$(( (tree + 1048575) / 1048576 ))
+mb=${CHUNK_MB:-$(( 60 - tree_mb < 8 ? 8 : (60 - tree_mb > 40 ? 40 : 60 - tree_mb) ))}
 pkgs=(warp-lang==1.19.0 mujoco==4.0.1 mujoco-core==4.0.1 mujoco-studio==4.0.1 mujoco-warp==4.0.0
       absl-py==2.5.1 etils==1.15.0 glfw==2.11.1 pyopengl==3.1.10 "$@")
 key=$(printf '%s\n' "${pkgs[@]}" "chunk=${mb}M" | sha1sum | cut -c1-12)
@@ -45,6 +48,13 @@ for p in "$tmp"/part.*; do
 done
 echo "$i" > "$out/NCHUNKS"; for d in "$out"/c*/; do echo "$i" > "$d/NCHUNKS"; echo "$key" > "$d/KEY"; done
 echo "$key" > "$out/KEY"; rm -rf "$tmp"
-tree=$(git ls-files -co --exclude-standard -z | du -cb --files0-from=- 2>/dev/null | tail -1 | cut -f1)
-echo "staged $i chunks; the working tree is $((tree / 1048576)) MiB of each call's 64:"; du -sh "$out"/c*
+echo "staged $i chunks of $mb MiB; the working tree is $tree_mb MiB of each call's 64:"; du -sh "$out"/c*
 for ((k=0;k<i;k++)); do echo "  carry [\".device/c$k\"]  command: source .device/c$k/recv.sh"; done
+if [ -f "$out/warp_cache.tar.gz" ]; then
+  last=$((i - 1)); room=$(( 62 * 1048576 - tree - $(du -cb "$out/c$last" | tail -1 | cut -f1) ))
+  if [ "$(stat -c %s "$out/warp_cache.tar.gz")" -le "$room" ]; then
+    echo "  (the kernel cache rides with the last: carry [\".device/c$last\", \".device/warp_cache.tar.gz\"])"
+  else
+    echo "  carry [\".device/warp_cache.tar.gz\"]  command: source scripts/device/recv.sh   (the kernel cache, kept for later calls)"
+  fi
+fi

@@ -50,7 +50,12 @@ def record_planner(steps: int = 7) -> dict[str, np.ndarray]:
     from helom.envs.planner_train import load_frozen_policy
     from kernels.planner_rewards import PlannerTerminationConfig
 
-    cfg = PlannerEnvConfig(num_envs=2, seed=4, termination=PlannerTerminationConfig(episode_length_s=0.1))
+    cfg = PlannerEnvConfig(
+        num_envs=2,
+        seed=4,
+        termination=PlannerTerminationConfig(episode_length_s=0.1),
+        stagger_episodes=False,  # recorded before the option existed
+    )
     env = PlannerEnv(cfg, load_frozen_policy(CONTROLLER_POLICY))
     sim = env.inner.sim  # the locomotion core's simulator (old and new code alike)
     out: dict[str, list] = {}

@@ -248,7 +248,8 @@ def test_resets_place_object_target_and_robot_in_range(env):
         assert 0.45 < env.front_reach < 0.65
         # robot and command start fresh
         np.testing.assert_allclose(_np(env.command_t), np.tile(env.command_default, (N, 1)), atol=1e-6)
-        assert (env.episode_step.numpy() == 0).all() and (env.core.last_action.numpy() == 0).all()
+        step = env.episode_step.numpy()  # 0, or the staggered start of a first episode
+        assert (step == env.episode_start.numpy()).all() and (env.core.last_action.numpy() == 0).all()
         np.testing.assert_allclose(_np(env.core.sim.t.qvel), 0.0)
     # boxes and cylinders 1:1, alternating per world from one episode to the next
     types = np.array(types)
@@ -399,6 +400,48 @@ def test_state_dict_roundtrip_is_exact(env):
         torch.testing.assert_close(x, y, rtol=0, atol=0)
 
 
+def test_first_episodes_are_staggered_and_count_from_their_own_start(env):
+    from kernels.planner_outcome import OUTCOME_SUCCESS, finish_planner_episodes, planner_outcome
+
+    env.reset()
+    start = env.episode_start.numpy()
+    assert env.cfg.stagger_episodes and (env.episode_step.numpy() == start).all()
+    assert ((start >= 0) & (start < env.max_episode_length)).all() and len(set(start.tolist())) > 1
+    # a world 100 steps into the limit that began at step 60 succeeds after 40 steps: time and length
+    # are its own episode's (the kernels on their own, one world)
+    i = lambda *v: wp.array(v, dtype=int)  # noqa: E731
+    reached, success_time = i(0), wp.array([-1.0], dtype=float)
+    outs = [i(0), reached, success_time, i(0), i(0), wp.zeros((1, 2), dtype=float)]
+    wp.launch(
+        planner_outcome, dim=1, inputs=[1250, 0.02, i(1), i(100), i(60), i(0), i(1), i(0)], outputs=outs
+    )
+    assert success_time.numpy()[0] == pytest.approx(40 * 0.02)
+    last = [wp.zeros(1, dtype=float), i(0), wp.zeros(1, dtype=float), i(0), wp.zeros((1, 1), dtype=float)]
+    last += [wp.zeros(1, dtype=float), wp.zeros(1, dtype=float)]
+    ins = [i(1), reached, success_time, i(0), i(0), i(100), i(60), wp.zeros((1, 1), dtype=float)]
+    wp.launch(finish_planner_episodes, dim=1, inputs=[*ins, wp.zeros(1), wp.zeros(1)], outputs=last)
+    assert last[1].numpy()[0] == OUTCOME_SUCCESS and last[3].numpy()[0] == 40
+    assert last[2].numpy()[0] == pytest.approx(0.8)
+
+
+def test_progress_state_keeps_the_curriculum_and_skips_other_shapes(env):
+    # A light checkpoint keeps only progress_state(): a run resumed on a bare machine must start at
+    # the levels it had reached, not at level 0 (it took the HeLoM run 290 iterations to reach level 1).
+    c = env.curriculum
+    before = {k: v.clone() for k, v in env.progress_state().items()}
+    state = {k: v.clone() for k, v in before.items()}
+    state["curriculum_level"].fill_(3)
+    state["curriculum_ema"].fill_(0.25)
+    env.load_progress_state(state)
+    assert bool((c.level_torch == 3).all()) and bool((wp.to_torch(c.ema) == 0.25).all())
+    state["curriculum_level"] = torch.zeros(7, 7, dtype=torch.int32)
+    with pytest.warns(UserWarning, match="curriculum_level"):
+        env.load_progress_state(state)
+    assert bool((c.level_torch == 3).all())  # of another shape: left as it was
+    env.load_progress_state(before)
+    torch.testing.assert_close(c.level_torch.cpu(), before["curriculum_level"])
+
+
 class _FailingCapture:
     """Stands in for wp.ScopedCapture where a capture fails (e.g. a host sync inside the step)."""
 
@@ -418,7 +461,12 @@ def test_graph_steps_match_eager_steps(controller_dir, monkeypatch, fail):
     the captured Warp parts) gives bit-identical states; a failed capture costs a warning, not the run,
     and the step's work is still done once per call."""
     policy = load_frozen_policy(controller_dir)
-    cfg = PlannerEnvConfig(num_envs=N, seed=5, termination=PlannerTerminationConfig(episode_length_s=0.06))
+    cfg = PlannerEnvConfig(
+        num_envs=N,
+        seed=5,
+        termination=PlannerTerminationConfig(episode_length_s=0.06),
+        stagger_episodes=False,  # every world resets on the same step (below)
+    )
     a = torch.randn(5, N, 9, generator=torch.Generator().manual_seed(2))
     runs = []
     for graph in (False, True):

@@ -17,7 +17,7 @@ from helom.eval.push_rollout import Rollout, first_episodes, rollout, run_push, 
 from helom.eval.push_scenarios import Scenario, setup_scenarios
 
 CONTROLLER = REPO_ROOT / "assets/checkpoints/controller/policy.pt"
-PLANNER = REPO_ROOT / "assets/checkpoints/planner/policy.pt"
+PLANNER = REPO_ROOT / "assets/checkpoints/planner/export/policy.pt"
 SCENARIOS = [Scenario("on_target", "on target", target=(0.0, 0.0, 0.0)), Scenario("far", "far")]
 BAND = (0.05, math.radians(5.0))  # the success band: kernels/planner_rewards.py defaults
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")

@@ -60,7 +60,7 @@ def test_table1_not_trained_without_checkpoints(tmp_path, empty_root):
     tex = (tmp_path / "table1.tex").read_text()
     side = _sidecar(tmp_path, "table1")
     assert "--only table1" in side["command"] and side["seed"] == 2024
-    assert side["checkpoints"]["controller"]["sha256"]
+    assert side["checkpoints"] == {}  # no planner ran, so no controller either
     for key, row in side["rows"].items():
         assert row["status"] == "not trained" and "no checkpoint at" in row["reason"], key
         assert "success_rate" not in row and "avg_time_s" not in row
@@ -76,6 +76,9 @@ def test_table1_measures_a_checkpoint(tmp_path):
     torch.jit.script(UntrainedPlanner(seed=1)).save(str(root / "planner" / "policy.pt"))
     info = {"policy": {"obs_dim": 81, "num_actions": 9, "inputs": {"history": ["batch", 1, 81]}}}
     info["policy"]["iteration"] = 7
+    # the controller it was trained on, as a landed planner's sidecar names it: Table I runs that one
+    trained_on = "assets/checkpoints/ctrl_axes_p/export/policy.pt"
+    info["env"] = {"controller": {"source": trained_on}}
     (root / "planner" / "policy.json").write_text(json.dumps(info))
     out = tmp_path / "out"
     code, parts = _run(
@@ -84,6 +87,8 @@ def test_table1_measures_a_checkpoint(tmp_path):
     assert code == 0, parts
     rows = _sidecar(out, "table1")["rows"]
     assert rows["helom"]["status"] == "measured" and rows["helom"]["episodes"] == 2
+    assert _sidecar(out, "table1")["checkpoints"]["controller_helom"]["path"] == trained_on
+    assert f"Frozen controller: HeLoM: {trained_on}." in (out / "table1.md").read_text()
     assert math.isfinite(rows["helom"]["success_rate"])
     ge = rows["helom"]["goal_error"]
     assert ge["start_distance_m_median"] > 0.05, ge  # targets are drawn beyond the success band

@@ -151,3 +151,32 @@ def test_bad_files_are_named(tmp_path):
     # the planner's controller loader: a non-TorchScript, non-checkpoint file is named too
     with pytest.raises(ValueError, match=r"corrupt\.pt: not a torch\.save file .*TorchScript policy"):
         load_frozen_policy(corrupt)
+
+
+class _ProgressEnv(PointMassEnv):
+    """The toy env with a curriculum-like progress state (as PlannerEnv.progress_state)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.level = torch.zeros(1, 2, dtype=torch.int32)
+
+    def progress_state(self) -> dict:
+        return {"curriculum_level": self.level.clone()}
+
+    def load_progress_state(self, state: dict) -> None:
+        self.level.copy_(state["curriculum_level"])
+
+
+def test_light_checkpoint_keeps_the_envs_progress(tmp_path):
+    cfg = shrink(controller_config(seed=0))
+    cfg.num_steps_per_env = 4
+    r = OnPolicyRunner(_ProgressEnv(8, seed=0), cfg)
+    r.learn(1)
+    r.env.level.fill_(4)
+    light = tmp_path / "model_light.pt"
+    assert _light_checkpoint_main()([str(r.save(tmp_path / "model_1.pt")), str(light)]) == 0
+    assert torch.load(light, weights_only=True)["env"] is None  # the per-world state is dropped
+    fresh = OnPolicyRunner(_ProgressEnv(8, seed=1), cfg)
+    with pytest.warns(UserWarning, match="curriculum progress"):
+        fresh.load(light)
+    assert fresh.env.level.tolist() == [[4, 4]]

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_planner_export_to_onnx_matches_and_is_recorded(tmp_path):
     onnx = pytest.importorskip("onnx")
-    src = ROOT / "assets/checkpoints/planner"
+    src = ROOT / "assets/checkpoints/planner/export"
     for name in ("policy.pt", "policy.json"):
         shutil.copy(src / name, tmp_path / name)
     assert export_onnx.main([str(tmp_path), "--batch", "4"]) == 0
@@ -39,6 +39,6 @@ def test_planner_export_to_onnx_matches_and_is_recorded(tmp_path):
 
 
 def test_missing_sidecar_is_named(tmp_path):
-    shutil.copy(ROOT / "assets/checkpoints/planner/policy.pt", tmp_path / "policy.pt")
+    shutil.copy(ROOT / "assets/checkpoints/planner/export/policy.pt", tmp_path / "policy.pt")
     with pytest.raises(SystemExit, match="policy.json: no sidecar"):
         export_onnx.main([str(tmp_path)])

@@ -20,19 +20,23 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[2]
 CONTROLLER_POLICY = "assets/checkpoints/controller/policy.pt"  # relative: the record holds no machine paths
+NO_STAGGER = ["--env", "stagger_episodes=false"]
 
 RUNS = {
     "controller": ["--num-envs", "8", "--iterations", "2"],
     "planner": [
         "--stage", "planner", "--controller", CONTROLLER_POLICY, "--num-envs", "8", "--iterations", "2",
+        *NO_STAGGER,
     ],
     "planner_ablations": [
         "--stage", "planner", "--controller", CONTROLLER_POLICY, "--num-envs", "2", "--iterations", "1",
         "--steps-per-env", "4", "--seed", "3",
-        "--no-curriculum", "--no-turn-reward", "--no-phase-weights", "--no-smoothness",
+        "--no-curriculum", "--no-turn-reward", "--no-phase-weights", "--no-smoothness", *NO_STAGGER,
     ],
 }  # fmt: skip
-"""Run name -> scripts/train.py arguments (besides --device cpu --no-progress --log-dir)."""
+"""Run name -> scripts/train.py arguments (besides --device cpu --no-progress --log-dir). The planner
+runs turn off the staggered first episodes (PlannerEnvConfig.stagger_episodes, added after the
+record): with it off today's code must train exactly as the recorded one."""
 
 TIMINGS = ("Perf/collection_time", "Perf/learn_time", "Perf/steps_per_s")
 """Metrics that are wall times, not training results."""

@@ -77,6 +77,7 @@ from helom.envs.planner.config import (
     REWARD_GROUPS,
     PlannerEnvConfig,
     friction_average,
+    trained_controller,
     trained_friction_combine,
 )
 from helom.envs.planner.env import PlannerEnv
@@ -103,5 +104,6 @@ __all__ = [
     "PlannerEnv",
     "PlannerEnvConfig",
     "friction_average",
+    "trained_controller",
     "trained_friction_combine",
 ]

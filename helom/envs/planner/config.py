@@ -7,6 +7,7 @@ import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from helom import REPO_ROOT
 from helom.envs.controller import ControllerEnvConfig
 from helom.envs.planner.frozen_policy import FrozenPolicy
 from helom.model.scene import OBJECT_CONAFFINITY, OBJECT_CONTYPE, SceneConfig, load_spec
@@ -91,12 +92,32 @@ class PlannerEnvConfig:
     """Check the simulator's contact/constraint buffers every N steps (one host sync)."""
     log_stats: bool = True
     """Return success/outcome/curriculum statistics in extras (a few device reductions per step)."""
+    stagger_episodes: bool = True
+    """Our choice (as the Controller's): at reset(), start each env at a random step of its first episode.
+    Episodes run their full 25 s unless the robot falls or the object tilts, so without it all of them
+    end on the same step, every 1250 / 24 = 52 iterations: the return, the outcome statistics and the
+    curriculum move in bursts and the adaptive learning rate collapses at each boundary (the HeLoM run
+    of 2026-12-24, assets/checkpoints/planner/README.md). Success time and episode length still count
+    from the episode's own start. Evaluations turn it off."""
+    """Return success/outcome/curriculum statistics in extras (a few device reductions per step)."""
 
 
 def trained_friction_combine(policy: FrozenPolicy) -> str:
     """The `friction_combine` a planner was trained with (its sidecar; "max" for planners exported
     before the option existed, and for the untrained stand-in): evaluate it under the same physics."""
     return str(policy.info.get("env", {}).get("friction_combine", "max"))
+
+
+def trained_controller(policy: FrozenPolicy) -> Path | None:
+    """The frozen Controller a planner was trained on: its sidecar's env.controller.source (a relative
+    path is the repository's, as scripts/device/land_run.py commits it), or None when the sidecar names
+    none or the file is not here. A planner's actions are commands for that controller: evaluate it
+    with the same one."""
+    source = policy.info.get("env", {}).get("controller", {}).get("source")
+    if not source:
+        return None
+    path = Path(source) if Path(source).is_absolute() else REPO_ROOT / source
+    return path if path.is_file() else None
 
 
 def friction_average(combine: str) -> int:

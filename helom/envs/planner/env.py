@@ -12,6 +12,7 @@ One step (package doc for the task) is three segments, captured on a GPU as one 
 from __future__ import annotations
 
 import tempfile
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -32,7 +33,12 @@ from helom.envs.planner.frozen_policy import (
     config_from_sidecar,
 )
 from helom.envs.planner.placement import front_reach, place_episode
-from helom.envs.planner.stats import episode_stats, planner_export_info, planner_state_arrays
+from helom.envs.planner.stats import (
+    curriculum_progress_arrays,
+    episode_stats,
+    planner_export_info,
+    planner_state_arrays,
+)
 from helom.objects.sampling import ObjectSampler
 from helom.sim.graph import CapturedStep, Segment
 from kernels import episode as episode_kernels
@@ -157,6 +163,7 @@ class PlannerEnv:
             self.cmd_high_wp = wp.array(self.command_high, dtype=float)
             self.target = wp.zeros((n, 3), dtype=float)
             self.episode_step = wp.zeros(n, dtype=int)
+            self.episode_start = wp.zeros(n, dtype=int)  # episode_step at the episode's start (stagger)
             self.reached = wp.zeros(n, dtype=int)
             self.success_time = wp.full(n, -1.0, dtype=float)
             self.step_success = wp.zeros(n, dtype=int)
@@ -271,6 +278,13 @@ class PlannerEnv:
             self._reset_masked(self.done)
             self._observe()
             self.done.zero_()
+        if self.cfg.stagger_episodes:  # see PlannerEnvConfig.stagger_episodes
+            gen = torch.Generator().manual_seed(int(self.cfg.seed))
+            start = torch.randint(
+                0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32
+            )
+            wp.to_torch(self.episode_step).copy_(start)
+            wp.to_torch(self.episode_start).copy_(start)
         return self._obs_dict()
 
     def step(self, actions: torch.Tensor):
@@ -322,6 +336,7 @@ class PlannerEnv:
                 self.dt,
                 self.end_on_success_flag,
                 self.episode_step,
+                self.episode_start,
                 self.robot_fall.done,
                 self.termination.success,
                 self.termination.tilt,
@@ -359,6 +374,7 @@ class PlannerEnv:
                 self.robot_fall.done,
                 self.termination.tilt,
                 self.episode_step,
+                self.episode_start,
                 self.reward.episode_sum,
                 self.termination.distance,
                 self.termination.yaw_error,
@@ -413,6 +429,7 @@ class PlannerEnv:
                 self.command_raw,
                 self.last_command_raw,
                 self.episode_step,
+                self.episode_start,
                 self.reached,
                 self.success_time,
                 self.fresh,
@@ -468,6 +485,25 @@ class PlannerEnv:
         state["history"] = self.frozen.history_t.clone().cpu()
         return state
 
+    def progress_state(self) -> dict:
+        """The curriculum's levels and success statistics ((ngroup, ndim) each): what a light checkpoint
+        keeps, so that a run resumed on a bare machine does not climb the levels again."""
+        return {k: wp.to_torch(a).clone().cpu() for k, a in curriculum_progress_arrays(self).items()}
+
+    def load_progress_state(self, state: dict) -> None:
+        """Restore `progress_state()`; arrays of another shape (a run with other curriculum groups) are
+        left as they are, with a warning naming them."""
+        arrays = curriculum_progress_arrays(self)
+        skipped = [k for k in arrays if k not in state or tuple(state[k].shape) != tuple(arrays[k].shape)]
+        for k, a in arrays.items():
+            if k not in skipped:
+                wp.to_torch(a).copy_(state[k])
+        if skipped:
+            warnings.warn(
+                f"PlannerEnv.load_progress_state: {skipped} missing or of another shape: not restored",
+                stacklevel=2,
+            )
+
     def load_state_dict(self, state: dict) -> None:
         """Also reads checkpoints of the code before the core ("inner." keys, the command there)."""
         prefix = "core." if any(k.startswith("core.") for k in state) else "inner."
@@ -478,6 +514,9 @@ class PlannerEnv:
                 k = "inner.command"
             if k in ("last_distance", "last_yaw_error") and k not in state:
                 continue  # logs only, not kept by checkpoints before 2026-12-18
+            if k == "episode_start" and k not in state:  # checkpoints before the stagger: no offset
+                a.zero_()
+                continue
             wp.to_torch(a).copy_(state[k])
         self.frozen.history_t.copy_(state["history"])
 

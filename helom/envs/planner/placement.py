@@ -55,6 +55,7 @@ def place_episode(
     command_raw_out: wp.array2d[float],
     last_command_raw_out: wp.array2d[float],
     episode_step_out: wp.array[int],
+    episode_start_out: wp.array[int],
     reached_out: wp.array[int],
     success_time_out: wp.array[float],
     fresh_out: wp.array[int],
@@ -107,6 +108,7 @@ def place_episode(
         command_raw_out[worldid, k] = cmd_default[k]
         last_command_raw_out[worldid, k] = cmd_default[k]
     episode_step_out[worldid] = 0
+    episode_start_out[worldid] = 0
     reached_out[worldid] = 0
     success_time_out[worldid] = -1.0
     fresh_out[worldid] = 1

@@ -39,12 +39,24 @@ def episode_stats(env: PlannerEnv) -> tuple[dict[str, torch.Tensor], dict[str, t
     return episode, log
 
 
+def curriculum_progress_arrays(env: PlannerEnv) -> dict[str, wp.array]:
+    """The curriculum's learned progress: levels and the success statistics that move them."""
+    c = env.curriculum
+    return {
+        "curriculum_level": c.level,
+        "curriculum_ema": c.ema,
+        "curriculum_count": c.count,
+        "curriculum_success_sum": c.success_sum,
+    }
+
+
 def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
     """The Planner task's checkpoint state (the core's and the controller history are saved beside)."""
     c = env.curriculum
     out = {
         "target": env.target,
         "episode_step": env.episode_step,
+        "episode_start": env.episode_start,
         "reached": env.reached,
         "success_time": env.success_time,
         "fresh": env.fresh,
@@ -56,10 +68,7 @@ def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
         "reward_episode_sum": env.reward.episode_sum,
         "reward_d_task": env.reward.d_task,
         "contact": env.priv.contact,
-        "curriculum_level": c.level,
-        "curriculum_ema": c.ema,
-        "curriculum_count": c.count,
-        "curriculum_success_sum": c.success_sum,
+        **curriculum_progress_arrays(env),
         "curriculum_target": c.target,
         "curriculum_target_level": c.target_level,
         "curriculum_rng": c.rng_counter,
