@@ -202,10 +202,11 @@ def find(train: list[Recording], sims: list[dict], models: Models) -> dict:
     per_joint: dict[str, dict] = {}
     res_all, masks_all = [], {}
     worst = []
+    logged = any(r.servo_on is not None for r in train)
     for rec, sim in zip(train, sims, strict=True):
         nom = extract(models.get(rec.model_path, None), rec.joint_names)
         res = rec.q - sim["q"]
-        masks = regime_masks(rec.t, rec.q, rec.q_cmd, rec.qd, servo_load(rec, nom))
+        masks = regime_masks(rec.t, rec.q, rec.q_cmd, rec.qd, servo_load(rec, nom), rec.servo_on, logged)
         res_all.append(res)
         for k, v in masks.items():
             masks_all.setdefault(k, []).append(v)
@@ -242,12 +243,14 @@ def find(train: list[Recording], sims: list[dict], models: Models) -> dict:
 
 def regimes_heldout(held, nominal_held, updated_held, models) -> dict:
     res_n, res_u, masks_all = [], [], {}
+    logged = any(h.rec.servo_on is not None for h in held)
     for h, sn, su in zip(held, nominal_held, updated_held, strict=True):
         r = h.rec.slice(h.i0, h.i1)
         nom = extract(models.get(r.model_path, None), r.joint_names)
         res_n.append(r.q - sn["q"])
         res_u.append(r.q - su["q"])
-        for k, v in regime_masks(r.t, r.q, r.q_cmd, r.qd, servo_load(r, nom)).items():
+        masks = regime_masks(r.t, r.q, r.q_cmd, r.qd, servo_load(r, nom), r.servo_on, logged)
+        for k, v in masks.items():
             masks_all.setdefault(k, []).append(v)
     masks = {k: np.concatenate(v) for k, v in masks_all.items()}
     return regime_table({"nominal": np.concatenate(res_n), "updated": np.concatenate(res_u)}, masks)

@@ -27,6 +27,7 @@ from helom.sim2real.dataset import Dataset, Problem
 from helom.sim2real.fit import fit, refine
 from helom.sim2real.model_writer import write_actuator_params, write_updated_model
 from helom.sim2real.recording import load_recordings
+from helom.sim2real.regimes import coverage_notes
 from helom.sim2real.selection import Engine, Selector, cfg_effects
 from helom.sim2real.show import MIN_WINDOW_SAMPLES, HeldOut, Models, windows
 
@@ -211,6 +212,10 @@ def run_workflow(
             )
             written[p] = path
             notes += nts
+    # held-out regimes the training data lack (servo off, faster motion): the report says so
+    for cover in coverage_notes(train, [h.rec.slice(h.i0, h.i1) for h in held]):
+        log(f"note: {cover}")
+        notes.append(cover)
     write_actuator_params(out_dir / "actuator_params.json", joint_names, final_cfg, written)
 
     # -- show -------------------------------------------------------------------------------------
