@@ -3,7 +3,7 @@
     python scripts/train.py --device cpu                      # short real controller run (~10 min, 2 cores)
     python scripts/train.py --device cuda --num-envs 4096 --iterations 1500
     python scripts/train.py --device cuda --resume runs/controller/model_500.pt --iterations 500
-    python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/controller/policy.pt
+    python scripts/train.py --stage planner --device cuda --controller assets/checkpoints/ctrl_axes_p/export
     python scripts/train.py --stage planner --controller ... --preset no_curriculum   # a Table I ablation
     python scripts/train.py --set runner.ppo.learning_rate=3e-4 --set env.rewards.sigma_xy=0.05
     python scripts/train.py --device cuda --resume ... \

@@ -1,9 +1,10 @@
 """Where the committed checkpoints live, and the planner policy a figure runs (trained or untrained).
 
-Layout under the checkpoint root (default assets/checkpoints): `controller/policy.pt` (+ policy.json),
-`planner/` (HeLoM) and `planner_<ablation>/` for the four Table I ablations, the folder names
-`helom.envs.planner_train.ablation_name` gives their training runs, each holding `export/policy.pt` (a
-landed training run) or `policy.pt`. Each planner runs with the controller its sidecar names.
+Layout under the checkpoint root (default assets/checkpoints): the controller of record
+`ctrl_axes_p/export/policy.pt` (+ policy.json), `planner/` (HeLoM) and `planner_<ablation>/` for the
+four Table I ablations, the folder names `helom.envs.planner_train.ablation_name` gives their training
+runs, each holding `export/policy.pt` (a landed training run) or `policy.pt`. Each planner runs with the
+controller its sidecar names.
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ from helom.envs.planner import PLANNER_OBS_LAYOUT, FrozenPolicy
 from helom.figures.common import Skip, rel
 
 CHECKPOINTS = ASSETS / "checkpoints"
-CONTROLLER = CHECKPOINTS / "controller" / "policy.pt"
+CONTROLLER = CHECKPOINTS / "ctrl_axes_p" / "export" / "policy.pt"
+"""The PD-trained controller of record: the one closest to every Table II row (docs/CONTROLLER_TRAINING.md),
+HeLoM's planner's. Table II's PD column and the controller walk run it unless --controller is given."""
 PLANNER_FOLDERS = {
     "helom": "planner",
     "no_curriculum": "planner_no_curriculum",

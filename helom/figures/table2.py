@@ -7,7 +7,8 @@ falls within 0.5 s). Every controller that exists as a checkpoint is evaluated o
 
 - HeLoM (hybrid): `ctx.controller_hybrid` (default assets/checkpoints/controller_hybrid/policy.pt),
   trained with the actuator network on the walking legs and PD on the front legs;
-- PD only: `ctx.controller` (default assets/checkpoints/controller/policy.pt), trained with PD;
+- PD only: `ctx.controller` (default the controller of record, assets/checkpoints/ctrl_axes_p),
+  trained with PD;
 - AcNet only: `ctx.controller_acnet_all` (default assets/checkpoints/controller_acnet_all/policy.pt),
   trained with the actuator network on all 18 joints.
 

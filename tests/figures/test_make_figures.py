@@ -112,7 +112,7 @@ def test_push_figures_with_an_untrained_policy(push_run):
         side = _sidecar(out, name)
         assert "--planner random" in side["command"] and "--only fig3 fig4 fig5" in side["command"]
         assert side["planner_label"].startswith("UNTRAINED") and side["checkpoints"]["planner"] is None
-        assert side["checkpoints"]["controller"]["path"] == "assets/checkpoints/controller/policy.pt"
+        assert side["checkpoints"]["controller"]["path"] == "assets/checkpoints/ctrl_axes_p/export/policy.pt"
     scen = _sidecar(out, "fig4_scenarios")["scenarios"]
     names = [s["name"] for s in scen]
     for want in (
