@@ -130,13 +130,15 @@ def _cat(parts: list[FirstEpisodes]) -> FirstEpisodes:
 
 
 def _group(ep: FirstEpisodes, mask: torch.Tensor) -> dict:
-    from helom.envs.planner import OUTCOME_SUCCESS
+    from helom.envs.planner import OUTCOME_NAMES, OUTCOME_SUCCESS
 
     ok = (ep.outcome == OUTCOME_SUCCESS) & mask
     n = int(mask.sum())
     return {
         "episodes": n,
         "success_rate": 100.0 * int(ok.sum()) / n if n else None,
+        # how the others end: a tilt (the object tipped) points at the push, a time-out at its reach
+        "outcomes": {name: int(((ep.outcome == k) & mask).sum()) for k, name in enumerate(OUTCOME_NAMES)},
         "avg_time_s": float(ep.time[ok].mean()) if bool(ok.any()) else None,
         "final_distance_m_median": float(ep.final_distance[mask].median()) if n else None,
     }
@@ -154,8 +156,8 @@ def _terciles(ep: FirstEpisodes, values: torch.Tensor, scale: float = 1.0) -> li
 
 
 def per_object(ep: FirstEpisodes, primitive: bool) -> dict:
-    """Success by object shape, mass, surface friction, start distance and start |yaw error| (which
-    objects and targets fail: issue 14)."""
+    """Success (and how the episodes end) by object shape, mass, surface friction, height, start
+    distance and start |yaw error| (which objects and targets fail: issue 14)."""
     from helom.objects import BOX, CYLINDER
 
     params = ep.object_params
@@ -167,6 +169,7 @@ def per_object(ep: FirstEpisodes, primitive: bool) -> dict:
         "shape": {k: _group(ep, m) for k, m in shapes.items() if bool(m.any())},
         "mass_kg": _terciles(ep, params[:, 3]),
         "friction": _terciles(ep, params[:, -1]),
+        "height_m": _terciles(ep, ep.object_size[:, 2]),
         "start_distance_m": _terciles(ep, ep.start_distance),
         "start_yaw_error_deg": _terciles(ep, ep.start_yaw_error, scale=180.0 / math.pi),
     }

@@ -245,6 +245,8 @@ class FirstEpisodes:
     start_yaw_error: torch.Tensor
     object_type: torch.Tensor
     object_params: torch.Tensor
+    object_size: torch.Tensor
+    """(n, 3) extents at the start (Rollout.object_size)."""
     foot_contact_share: torch.Tensor
     """(n, nfoot): share of the episode's control steps after which that front foot touched the object."""
 
@@ -268,6 +270,7 @@ def first_episodes(r: Rollout) -> FirstEpisodes:
         start_yaw_error=r.yaw_error[0],
         object_type=r.object_type,
         object_params=r.object_params,
+        object_size=r.object_size,
         foot_contact_share=r.foot_contact_steps / torch.where(ended, first + 1, r.steps)[:, None],
     )
 

@@ -155,6 +155,7 @@ def test_per_object_groups_count_every_episode():
         start_yaw_error=torch.zeros(n),
         object_type=torch.tensor([BOX, CYLINDER] * 3, dtype=torch.int32),
         object_params=params,
+        object_size=torch.tensor([[0.4, 0.4, h] for h in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8)]),
         foot_contact_share=torch.tensor([[0.5, 0.1]] * 3 + [[0.0, 0.0]] * 2 + [[0.0, 0.2]]),
     )
     c = contact_summary(ep)
@@ -168,4 +169,6 @@ def test_per_object_groups_count_every_episode():
     assert [b["success_rate"] for b in mass] == [100.0, 50.0, 0.0]  # the light objects succeed
     assert mass[0]["avg_time_s"] == 2.0 and mass[2]["avg_time_s"] is None
     assert sum(b["episodes"] for b in out["friction"]) == n
+    assert [b["outcomes"] for b in out["height_m"]][2] == {"success": 0, "timeout": 2, "tilt": 0, "fall": 0}
+    assert out["height_m"][0]["range"] == [pytest.approx(0.3), pytest.approx(0.4667, abs=1e-3)]
     assert per_object(ep, primitive=False)["shape"]["irregular"]["episodes"] == n
