@@ -16,7 +16,14 @@ import numpy as np
 import torch
 import warp as wp
 
-from helom.envs.locomotion import ALL_FEET, FRONT_FEET, LocomotionConfig, LocomotionCore, ObsScales
+from helom.envs.locomotion import (
+    ALL_FEET,
+    FRONT_FEET,
+    LocomotionConfig,
+    LocomotionCore,
+    ObsScales,
+    stagger_first_episodes,
+)
 from helom.model.scene import SceneConfig
 from helom.sim.graph import CapturedStep
 from kernels import episode as episode_kernels
@@ -141,15 +148,10 @@ class ControllerEnv(LocomotionCore):
             if not self.cfg.external_commands:
                 self.commands.resample(mask)
             self._observe(self.commands.command)
-        # Spread the first episodes over the time limit: otherwise every env times out on the same step,
-        # for ever after, and each of those steps is a spike in the returns and the value loss.
         if self.cfg.stagger_episodes:
-            gen = torch.Generator().manual_seed(int(self.cfg.seed))
-            start = torch.randint(
-                0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32
+            stagger_first_episodes(
+                self.episode_step, self.episode_start, self.max_episode_length, self.cfg.seed
             )
-            wp.to_torch(self.episode_step).copy_(start)
-            wp.to_torch(self.episode_start).copy_(start)
         return self._obs_dict()
 
     def step(self, actions: torch.Tensor):

@@ -94,6 +94,19 @@ class LocomotionConfig:
     """Check the simulator's buffers every N steps (one host sync)."""
 
 
+def stagger_first_episodes(
+    episode_step: wp.array, episode_start: wp.array, max_steps: int, seed: int
+) -> None:
+    """Start each world at a seeded random step in [0, max_steps) of its first episode (episode_start
+    keeps the offset, so the episode's own time and length still count from 0). Without it every world
+    of a fresh env times out on the same step, for ever after: each such step is a spike in the returns
+    and the value loss, and the adaptive learning rate collapses there."""
+    gen = torch.Generator().manual_seed(int(seed))
+    start = torch.randint(0, max_steps, (episode_step.shape[0],), generator=gen, dtype=torch.int32)
+    wp.to_torch(episode_step).copy_(start)
+    wp.to_torch(episode_start).copy_(start)
+
+
 class LocomotionCore:
     """Daisy in `cfg.num_envs` worlds of `scene` (module doc for the step API).
 

@@ -87,10 +87,12 @@ class Context:
     seed: int
     sizes: Sizes
     controller: Path
-    """--controller, else assets/checkpoints/controller/policy.pt: Table II's PD-only column, the controller
-    walk, and the push parts' controller for a planner whose sidecar names none (see controller_given)."""
+    """--controller, else helom.figures.checkpoints.CONTROLLER (the controller of record): Table II's PD-only
+    column, the controller walk, and the push parts' controller for a planner whose sidecar names none
+    (see controller_given)."""
     checkpoints: Path
-    """Root holding planner/ (HeLoM) and planner_no_<ablation>/ folders (each with policy.pt)."""
+    """Root holding planner/ (HeLoM) and planner_no_<ablation>/ folders (each with export/policy.pt or
+    policy.pt: helom.figures.checkpoints.planner_path)."""
     planner: str | None
     """--planner: a policy path, 'random' (an untrained network) or None (the committed checkpoint)."""
     bam_log: Path | None

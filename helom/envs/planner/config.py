@@ -99,7 +99,6 @@ class PlannerEnvConfig:
     curriculum move in bursts and the adaptive learning rate collapses at each boundary (the HeLoM run
     of 2026-12-24, assets/checkpoints/planner/README.md). Success time and episode length still count
     from the episode's own start. Evaluations turn it off."""
-    """Return success/outcome/curriculum statistics in extras (a few device reductions per step)."""
 
 
 def trained_friction_combine(policy: FrozenPolicy) -> str:

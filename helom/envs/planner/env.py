@@ -23,7 +23,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from helom.envs.locomotion import FRONT_FEET, LocomotionCore
+from helom.envs.locomotion import FRONT_FEET, LocomotionCore, stagger_first_episodes
 from helom.envs.planner.config import PlannerEnvConfig, friction_average, planner_scene
 from helom.envs.planner.disturb import disturb_midway, object_yaw
 from helom.envs.planner.frozen_policy import (
@@ -279,12 +279,9 @@ class PlannerEnv:
             self._observe()
             self.done.zero_()
         if self.cfg.stagger_episodes:  # see PlannerEnvConfig.stagger_episodes
-            gen = torch.Generator().manual_seed(int(self.cfg.seed))
-            start = torch.randint(
-                0, self.max_episode_length, (self.num_envs,), generator=gen, dtype=torch.int32
+            stagger_first_episodes(
+                self.episode_step, self.episode_start, self.max_episode_length, self.cfg.seed
             )
-            wp.to_torch(self.episode_step).copy_(start)
-            wp.to_torch(self.episode_start).copy_(start)
         return self._obs_dict()
 
     def step(self, actions: torch.Tensor):
