@@ -172,3 +172,19 @@ def test_per_object_groups_count_every_episode():
     assert [b["outcomes"] for b in out["height_m"]][2] == {"success": 0, "timeout": 2, "tilt": 0, "fall": 0}
     assert out["height_m"][0]["range"] == [pytest.approx(0.3), pytest.approx(0.4667, abs=1e-3)]
     assert per_object(ep, primitive=False)["shape"]["irregular"]["episodes"] == n
+
+
+def test_evaluate_names_a_planner_whose_controller_is_not_here(tmp_path):
+    # Without --controller each planner runs with the controller its sidecar names; a sidecar that
+    # names none (or one not in this checkout) is an error naming the planner, before any episode runs.
+    import json
+
+    from helom.eval.push import evaluate
+    from helom.figures.checkpoints import UntrainedPlanner
+
+    torch.jit.script(UntrainedPlanner(seed=1)).save(str(tmp_path / "policy.pt"))
+    info = {"policy": {"obs_dim": 81, "num_actions": 9, "inputs": {"history": ["batch", 1, 81]}}}
+    info["env"] = {"controller": {"source": "assets/checkpoints/no_such_controller/export/policy.pt"}}
+    (tmp_path / "policy.json").write_text(json.dumps(info))
+    with pytest.raises(ValueError, match=r"policy.pt: its sidecar names no controller that is here"):
+        evaluate({"helom": tmp_path / "policy.pt"}, None, episodes=1, device="cpu")
