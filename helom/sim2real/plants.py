@@ -131,9 +131,13 @@ def _daisy_spec(gain: float, free_base: bool) -> mujoco.MjSpec:
         base.pos = [0, 0, 0.6]
         for k in list(spec.keys):
             spec.delete(k)
-        # a leg on a stand has no contacts: MuJoCo's default solver budget (the walking model's 10
-        # Newton iterations stop early when several joints stick in friction)
-        spec.option.iterations, spec.option.ls_iterations = 100, 50
+    # MuJoCo's default solver budget, on the stand and on the floor: the walking model's 10 Newton
+    # iterations stop early when several joints stick in friction or feet touch down, so the next
+    # state depends on the solver's warm start, a state no recording holds. A replay from a logged
+    # state (warm start zero) then misses even the truth's own noise-free recording (whole robot,
+    # tuning seed 101: 5e-3 rad in 0.5 s windows; 3e-8 with these options), and the benchmark's
+    # truth could not cut the gap it was meant to explain.
+    spec.option.iterations, spec.option.ls_iterations = 100, 50
     for a in spec.actuators:
         g, b = np.array(a.gainprm), np.array(a.biasprm)
         g[0], b[1] = g[0] * gain, b[1] * gain

@@ -101,7 +101,9 @@ def replay_signals(
     torque_model: TorqueModel | None = None,
 ) -> dict[str, np.ndarray]:
     """{"q", "qd", "tau"} at samples i0..i1-1; tau is the drive torque on the link (actuator force,
-    or the transmission spring's when the servo sits on a rotor), comparable to a logged torque."""
+    or the transmission spring's when the servo sits on a rotor), comparable to a logged torque;
+    "solver_capped": the fraction of physics steps whose constraint solver stopped at the model's
+    iteration limit (then a step depends on the solver's warm start, a state no log holds)."""
     i1 = len(rec.t) if i1 is None else i1
     m = model
     if rec.floor and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME) < 0:
@@ -173,6 +175,7 @@ def replay_signals(
     step_times = t0 + h * np.arange(n_steps)
     kidx = zoh_index(rec.t, step_times)
     servo_prev = np.ones(J)
+    capped = 0
     servo_last = np.zeros(J)  # servo torque of the last physics step (load-dependent friction)
     # joints not recorded: position servos at their logged targets, else held at the start pose
     hold_cmd: dict[int, int] = {}
@@ -218,13 +221,14 @@ def replay_signals(
                 base + f_st * np.exp(-((d.qvel[dof] / v_st) ** 2)) + k_load * abs(servo_last[j])
             )
         mujoco.mj_step(m, d)
+        capped += int(d.solver_niter[0] >= m.opt.iterations)
         for _, _, _, acts, j in dyn:
             servo_last[j] = float(sum(d.actuator_force[a] for a in acts))
         record(n + 1)
     grid = h * np.arange(n_steps + 1)
     rel = rec.t[i0:i1] - t0
     at = lambda x: np.stack([np.interp(rel, grid, x[:, j]) for j in range(J)], axis=1)  # noqa: E731
-    return {"q": at(qs), "qd": at(vs), "tau": at(taus)}
+    return {"q": at(qs), "qd": at(vs), "tau": at(taus), "solver_capped": capped / max(n_steps, 1)}
 
 
 def dynamic_friction(m: mujoco.MjModel, names: list[str]) -> list[tuple]:

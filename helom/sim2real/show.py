@@ -122,6 +122,27 @@ def replay_all(models: Models, held: list[HeldOut], cfg: Config | None, torque_n
     return [replay_one(models.get(h.rec.model_path, cfg), h, torque_nets) for h in held]
 
 
+SOLVER_CAPPED_MAX = 0.01
+"""Share of replay steps whose constraint solver may stop at its iteration limit before the report
+says so (solver_note)."""
+
+
+def solver_note(sims: list[dict]) -> str | None:
+    """A note when a replay's constraint solver stopped at the model's iteration limit on more than
+    SOLVER_CAPPED_MAX of its physics steps: such a step depends on the solver's warm start,
+    which no log holds, so a replay started from a logged state misses even a perfect model's own
+    motion (Daisy's walking options, 10 iterations: 5e-3 rad in 0.5 s windows, docs/sim2real)."""
+    share = max((float(s["solver_capped"]) for s in sims), default=0.0)
+    if share <= SOLVER_CAPPED_MAX:
+        return None
+    return (
+        f"the constraint solver stopped at the model's iteration limit on up to {100 * share:.0f} % of "
+        "a replay's steps: those steps depend on the solver's warm start, which no recording holds, so "
+        "gaps and fits carry that error too; raise <option iterations> (MuJoCo's default 100) in the "
+        "recorded model"
+    )
+
+
 def replay_windows(
     models: Models, wins: list[list[HeldOut]], cfg: Config | None, torque_nets=None
 ) -> list[np.ndarray]:

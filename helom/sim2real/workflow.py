@@ -221,6 +221,11 @@ def run_workflow(
     # -- show -------------------------------------------------------------------------------------
     meas = [h.rec.q[h.i0 : h.i1] for h in held]
     updated_held = show.replay_all(models, held, final_cfg) if named else nominal_held
+    # the updated model's replays too: a fitted friction can make the solver stop at its limit
+    capped = show.solver_note(nominal_train + nominal_held + updated_held)
+    if capped:
+        log(f"note: {capped}")
+        notes.append(capped)
     gap_before = show.pooled_rmse([s["q"] - m for s, m in zip(nominal_held, meas, strict=True)])
     gap_after = show.pooled_rmse([s["q"] - m for s, m in zip(updated_held, meas, strict=True)])
     win_nominal = show.replay_windows(models, wins, None)
