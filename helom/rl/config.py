@@ -49,6 +49,11 @@ class PPOConfig:
     """Gradient-norm clip, applied to the actor and to the critics separately."""
     normalize_advantage_per_mini_batch: bool = False
     """Normalize advantages per mini-batch instead of over the whole rollout."""
+    tf32: bool = True
+    """On CUDA, let the update's matrix products use TF32 tensor cores (10-bit mantissa products, fp32
+    sums), as mjlab's rsl_rl runs do: the update's 20 mini-batch passes are most of a 16384-env planner
+    iteration in fp32. Only the update: rollouts (the actions the envs and the evaluations see, the frozen
+    controller inside the planner's step) stay fp32. Gradient noise of PPO is orders above TF32's error."""
 
 
 @dataclass

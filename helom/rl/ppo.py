@@ -175,7 +175,17 @@ class PPO:
 
     # ------------------------------------------------------------------------------------------ update
     def update(self) -> dict[str, float]:
-        """PPO epochs over the rollout, estimator steps on the same mini-batches, then normalizer update."""
+        """PPO epochs over the rollout, estimator steps on the same mini-batches, then normalizer update
+        (TF32 matrix products on CUDA when `PPOConfig.tf32`, restored after)."""
+        flags = torch.backends.cuda.matmul
+        before = flags.allow_tf32
+        flags.allow_tf32 = self.cfg.tf32 and self.device.type == "cuda"
+        try:
+            return self._update()
+        finally:
+            flags.allow_tf32 = before
+
+    def _update(self) -> dict[str, float]:
         cfg = self.cfg
         ac = self.actor_critic
         st = self.storage

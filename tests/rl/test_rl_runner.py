@@ -212,3 +212,20 @@ def test_episode_sums_are_averaged_and_empty_ones_are_none():
         assert r["Episode/never"] is None
         ended = r["Train/mean_episode_length"] is not None
         assert (r["Episode/const"] == pytest.approx(2.5)) if ended else (r["Episode/const"] is None)
+
+
+@pytest.mark.parametrize("start", [False, True])
+def test_update_sets_tf32_only_inside_and_only_on_cuda(start):
+    """PPOConfig.tf32 applies to the update alone: rollouts keep the flag the process had."""
+    runner = _planner()
+    flags = torch.backends.cuda.matmul
+    seen = []
+    inner = runner.alg._update
+    runner.alg._update = lambda: (seen.append(flags.allow_tf32), inner())[1]
+    flags.allow_tf32 = start
+    try:
+        runner.learn(1)
+        assert flags.allow_tf32 is start
+    finally:
+        flags.allow_tf32 = False
+    assert seen == [False]  # CPU: never TF32, whatever the process flag was
