@@ -52,12 +52,13 @@ def params_of(effects: tuple[str, ...], data: Dataset, scales: list[Scales]):
     return out
 
 
-SPRING_OMEGA_H = 1.0
+SPRING_OMEGA_H = 1.9
 """Largest omega x timestep of a fitted transmission spring (omega^2 = k (1 / Jm + 1 / I)): MuJoCo
-integrates the spring explicitly (semi-implicit Euler, stable below 2; at 1 the discrete period is
-within 1 % of the continuous one). The fitting simulator integrates it the same way, so the bound only
-keeps fits away from the unstable edge; 0.5 (the old bound) excluded benchmark truths (a 3-joint
-arm's stiff spring on a light rotor, a Daisy leg's elbow) and left a rigid armature the better fit."""
+integrates the spring explicitly (semi-implicit Euler, stable below 2) and the fitting simulator the
+same way, step for step, so any spring below the edge is one both integrate alike; the bound only keeps
+fits off the unstable edge itself. 0.5 (until 2026-12-18) and 1.0 (until 2026-12-24) excluded
+benchmark truths: stiff springs on light rotors (tuning seeds 38 and 104: fitted 63 % and 31 % below
+the true stiffness at 1.0, 29 % and 1.3 % at 1.9; docs/sim2real/README.md section 3)."""
 
 
 def project(cfg: Config, data: Dataset, scales: list[Scales]) -> None:

@@ -175,20 +175,20 @@ def test_chain_errors(models):
 
 
 def test_spring_bound_admits_stiff_transmissions(models, tmp_path):
-    """project() clamps a transmission spring at omega h = SPRING_OMEGA_H (1), not at the old 0.5,
-    which excluded springs that MuJoCo and the fitting simulator integrate alike."""
+    """project() clamps a transmission spring at omega h = SPRING_OMEGA_H (1.9), not at the old 0.5 or
+    1.0, which excluded springs that MuJoCo and the fitting simulator integrate alike."""
     path, joints, center, _ = models["arm2"]
     _, rec = _recording(tmp_path, path, joints, center, {}, "bound")
     data = Dataset([rec])
     scales = data.scales([0])
     h, jm = data.timestep, 1e-3
-    k_at = [(w / h) ** 2 / (1 / jm + 1 / s.inertia) for w, s in zip((0.8, 1.0), scales, strict=True)]
+    k_at = [(w / h) ** 2 / (1 / jm + 1 / s.inertia) for w, s in zip((1.5, 1.9), scales, strict=True)]
     cfg = {
-        joints[0]: {"series_elasticity": {"stiffness": k_at[0], "rotor_inertia": jm}},  # omega h 0.8: kept
+        joints[0]: {"series_elasticity": {"stiffness": k_at[0], "rotor_inertia": jm}},  # omega h 1.5: kept
         joints[1]: {"series_elasticity": {"stiffness": 10 * k_at[1], "rotor_inertia": jm}},  # clamped
     }
     project(cfg, data, scales)
-    assert SPRING_OMEGA_H == 1.0
+    assert SPRING_OMEGA_H == 1.9
     assert cfg[joints[0]]["series_elasticity"]["stiffness"] == pytest.approx(k_at[0], rel=1e-12)
     assert cfg[joints[1]]["series_elasticity"]["stiffness"] == pytest.approx(k_at[1], rel=1e-12)
 
