@@ -8,7 +8,8 @@ mini-batches), runs `--warmup` iterations (CUDA graph capture, allocator warm-up
 `--iterations` more with the device synchronized at both ends. Each row says whether the env's step
 ran as CUDA graphs (`cuda_graphs`: false on the CPU, or after failed captures) and how (`graph_mode`:
 "graph" = the whole step one graph, the planner's frozen controller network included; "segments" =
-Warp graphs around an eager network, after a failed whole-step capture; "eager").
+Warp graphs around an eager network, after a failed whole-step capture; "eager"), and whether the
+PPO update's matrix products ran in TF32 (`update_tf32`: PPOConfig.tf32, CUDA only).
 """
 
 from __future__ import annotations
@@ -54,10 +55,12 @@ def bench(
         steps = runner.total_env_steps - steps0
         used_graphs, mode = bool(env.uses_cuda_graphs), env.graph_mode  # after any capture fallback
         steps_per_env = runner.cfg.num_steps_per_env
+        update_tf32 = runner.cfg.ppo.tf32 and wp.get_device(sim.device).is_cuda  # as PPO.update decides
     return {
         "stage": stage,
         "cuda_graphs": used_graphs,
         "graph_mode": mode,
+        "update_tf32": update_tf32,
         "num_envs": num_envs,
         "device": device,
         "iterations": iterations,

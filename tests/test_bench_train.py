@@ -19,6 +19,7 @@ def test_bench_train_stage(stage, tmp_path, capsys):
     bench_train.main(args)
     row = json.loads(out.read_text().splitlines()[-1])
     assert row["stage"] == stage and row["cuda_graphs"] is False and row["num_envs"] == 2
+    assert row["update_tf32"] is False  # the CPU: never TF32
     assert row["graph_mode"] == "eager"  # the CPU default (HELOM_CUDA_GRAPH=cpu would capture)
     assert row["iterations"] == 1 and row["steps_per_env"] > 0
     # the timed window counted exactly the steps of its iteration(s), all envs

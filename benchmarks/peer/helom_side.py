@@ -101,6 +101,7 @@ def run(a: argparse.Namespace, forward_each_step: bool = True) -> dict:
     if a.train_iterations > 0:
         for key, tf32 in (("training", False), ("training_tf32", True)):
             set_tf32(tf32)
+            runner.alg.cfg.tf32 = tf32  # PPO.update sets the flag itself from PPOConfig.tf32
             runner.learn(a.train_warmup)
             P.sync(dev)
             steps0, m0 = runner.total_env_steps, len(runner.metrics)
