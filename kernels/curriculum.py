@@ -15,6 +15,15 @@ current level count towards its EMA, so a level change is judged on episodes of 
 EMA per finished episode with weight alpha; n episodes finishing in one update with mean success s
 move the EMA by (1 - (1 - alpha)^n) (s - ema), i.e. exactly n sequential updates when all n agree.
 After a level change the EMA restarts at the midpoint of the two thresholds.
+
+Why a level may wait (`min_episodes_per_world`): episodes of a fixed length (the Planner's 25 s, no
+early end on success) finish early only when they fail (the object tilts, the robot falls), so the
+first episodes to finish after a level change, or after an env is built (a resumed run), are
+failures and the EMA read then is biased low: the HeLoM run of 2026-12-24 fell from level 4 to 0
+within 55 iterations of a resume and took 450 iterations to climb back
+(assets/checkpoints/planner/README.md). With the option set, a level moves only once that many
+episodes per world of the group have been counted since the last change or since the env was built
+(1.0: one generation, after which endings of every kind arrive at their steady rates).
 """
 
 import dataclasses
@@ -43,6 +52,9 @@ class CurriculumConfig:
     """Raise the level when the success EMA exceeds this."""
     down_threshold: float = 0.3
     """Lower the level when the success EMA falls below this."""
+    min_episodes_per_world: float = 0.0
+    """Move a level only after this many counted episodes per world of the group since the last
+    change or since the env was built (module doc; 0: after any update)."""
     seed: int = 0
     """RNG seed of the target stream."""
 
@@ -111,13 +123,16 @@ def curriculum_update(
     ema_alpha: float,
     up_threshold: float,
     down_threshold: float,
+    min_count: float,
     # Out:
     count_out: wp.array2d[float],
     success_sum_out: wp.array2d[float],
     ema_out: wp.array2d[float],
     level_out: wp.array2d[int],
+    since_out: wp.array2d[float],
 ):
-    """Folds the accumulated episodes into the EMA, moves the level, clears sums; launch (ngroup, ndim)."""
+    """Folds the accumulated episodes into the EMA, moves the level (once `since` >= min_count), clears
+    sums; launch (ngroup, ndim)."""
     g, d = wp.tid()
     n = count_out[g, d]
     if n <= 0.0:
@@ -128,15 +143,20 @@ def curriculum_update(
     k = 1.0 - wp.pow(1.0 - ema_alpha, n)
     ema = ema_out[g, d] + k * (mean - ema_out[g, d])
     lvl = level_out[g, d]
+    since = since_out[g, d] + n
     mid = 0.5 * (up_threshold + down_threshold)
-    if ema > up_threshold and lvl < nlevel - 1:
-        lvl = lvl + 1
-        ema = mid
-    elif ema < down_threshold and lvl > 0:
-        lvl = lvl - 1
-        ema = mid
+    if since >= min_count:
+        if ema > up_threshold and lvl < nlevel - 1:
+            lvl = lvl + 1
+            ema = mid
+            since = 0.0
+        elif ema < down_threshold and lvl > 0:
+            lvl = lvl - 1
+            ema = mid
+            since = 0.0
     ema_out[g, d] = ema
     level_out[g, d] = lvl
+    since_out[g, d] = since
 
 
 class Curriculum:
@@ -166,7 +186,12 @@ class Curriculum:
                 f"kernels/curriculum.py Curriculum: need 1-D range_lo <= center <= range_hi of equal "
                 f"length, got {lo}, {c}, {hi}"
             )
-        if cfg.nlevel < 1 or not 0.0 < cfg.ema_alpha <= 1.0 or cfg.down_threshold >= cfg.up_threshold:
+        if (
+            cfg.nlevel < 1
+            or not 0.0 < cfg.ema_alpha <= 1.0
+            or cfg.down_threshold >= cfg.up_threshold
+            or cfg.min_episodes_per_world < 0.0
+        ):
             raise ValueError(f"kernels/curriculum.py Curriculum: bad config {cfg}")
         if not 1 <= ngroup <= nworld:
             raise ValueError(
@@ -184,6 +209,10 @@ class Curriculum:
         self.ema = wp.array(np.full(shape_g, mid, np.float32), dtype=float, device=self.device)
         self.count = wp.zeros(shape_g, dtype=float, device=self.device)
         self.success_sum = wp.zeros(shape_g, dtype=float, device=self.device)
+        # Episodes counted since the last level change or since this object was built; not kept by
+        # light checkpoints on purpose (a resumed run waits its generation too, module doc).
+        self.since = wp.zeros(shape_g, dtype=float, device=self.device)
+        self.min_count = float(cfg.min_episodes_per_world) * nworld / ngroup
         self.target = wp.zeros((nworld, self.ndim), dtype=float, device=self.device)
         self.target_level = wp.zeros((nworld, self.ndim), dtype=int, device=self.device)
         self.rng_counter = wp.zeros(nworld, dtype=int, device=self.device)
@@ -208,8 +237,14 @@ class Curriculum:
         wp.launch(
             curriculum_update,
             dim=self.level.shape,
-            inputs=[int(c.nlevel), float(c.ema_alpha), float(c.up_threshold), float(c.down_threshold)],
-            outputs=[self.count, self.success_sum, self.ema, self.level],
+            inputs=[
+                int(c.nlevel),
+                float(c.ema_alpha),
+                float(c.up_threshold),
+                float(c.down_threshold),
+                self.min_count,
+            ],
+            outputs=[self.count, self.success_sum, self.ema, self.level, self.since],
             device=self.device,
         )
 

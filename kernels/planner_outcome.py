@@ -79,6 +79,26 @@ def planner_outcome(
 
 
 @wp.kernel
+def judged_episodes(
+    # In:
+    done_in: wp.array[int],
+    episode_start_in: wp.array[int],
+    # Out:
+    judged_out: wp.array[int],
+):
+    """Episodes the curriculum judges: finished and not a staggered first episode; launch (nworld,).
+
+    A staggered first episode began part-way into its 25 s (episode_start != 0), so it was cut short
+    by the time limit and its failure says nothing about the level.
+    """
+    worldid = wp.tid()
+    judged = int(0)  # noqa: UP018 (Warp: dynamic, not constant)
+    if done_in[worldid] != 0 and episode_start_in[worldid] == 0:
+        judged = 1
+    judged_out[worldid] = judged
+
+
+@wp.kernel
 def finish_planner_episodes(
     # In:
     done_in: wp.array[int],

@@ -51,7 +51,9 @@ OOD_RANGES = {
 height 0.45-0.6 m)."""
 DISTURB = {"fraction": 0.6, "latest_step": 400, "shift": (0.2, 0.4), "turn_deg": (20.0, 45.0)}
 """The Fig. 5 disturbance (`PlannerEnv.disturb_midway`): once, when the object's distance to the
-target is down to `fraction` of its start distance or at `latest_step`; shift (m) and turn (deg)."""
+target is down to `fraction` of its start distance or at `latest_step`; shift (m) and turn (deg). The
+object lands clear of the robot (helom/envs/planner/disturb.py: since 2026-12-24; results before that
+counted the solver throwing an overlapped object over as the planner's tilts)."""
 OOD_KINDS = ("heavy", "large", "irregular")
 
 

@@ -340,15 +340,70 @@ def test_disturbance_shifts_and_turns_the_object(env):
     qpos1 = _np(env.core.sim.t.qpos)
     assert (env.disturbed.numpy() == 1).all()
     shift = qpos1[:, oq : oq + 2] - qpos0[:, oq : oq + 2]
-    mag = np.linalg.norm(shift, axis=1)
-    assert ((mag >= 0.2 - 1e-5) & (mag <= 0.4 + 1e-5)).all()
+    # shift = sideways (perpendicular to object -> target) + k 5 cm away from the robot base, k in 0..8
     to_target = _np(env.target_t[:, :2]) - qpos0[:, oq : oq + 2]
-    cos = np.abs((shift * to_target).sum(1)) / (mag * np.linalg.norm(to_target, axis=1))
-    assert (cos < 1e-3).all()  # sideways from the path
+    perp = np.stack([-to_target[:, 1], to_target[:, 0]], 1) / np.linalg.norm(to_target, axis=1)[:, None]
+    bq = env.core.base_qposadr
+    away = qpos0[:, oq : oq + 2] - qpos0[:, bq : bq + 2]
+    away /= np.linalg.norm(away, axis=1)[:, None]
+    for w in range(N):
+        side, k = np.linalg.solve(np.stack([perp[w], 0.05 * away[w]], 1), shift[w])
+        assert 0.2 - 1e-4 <= abs(side) <= 0.4 + 1e-4
+        assert abs(k - round(k)) < 1e-3 and 0 <= round(k) <= 8
     turn = np.abs(_wrap(_yaw(qpos1[:, oq + 3 : oq + 7]) - _yaw(qpos0[:, oq + 3 : oq + 7])))
     assert ((turn >= math.radians(20) - 1e-4) & (turn <= math.radians(45) + 1e-4)).all()
     env.disturb_midway(seed=1, fraction=100.0)  # once per arming
     np.testing.assert_allclose(_np(env.core.sim.t.qpos), qpos1)
+
+
+def test_disturbance_lands_clear_of_the_front_feet():
+    # One world, kernels alone: base at the origin, a 0.4 x 0.35 box at (1, 0), target (3, 0), the
+    # sideways jump 0.3 m, no turn; two point probes ("feet"). A probe by the drawn spot sends the
+    # object to the other side; probes on both sides, further away.
+    from helom.envs.planner.disturb import disturb_object_midway
+
+    def land(feet):
+        qpos = np.zeros((1, 14), np.float32)
+        qpos[0, 3] = qpos[0, 10] = 1.0  # unit quaternions
+        qpos[0, 7] = 1.0
+        q = wp.array(qpos, dtype=float)
+        xpos = wp.array(np.array([[[x, y, 0.02] for x, y in feet]], np.float32), dtype=wp.vec3)
+        probes = [wp.array([0, 1], dtype=int), wp.zeros(2, dtype=wp.vec3), wp.zeros(2, dtype=float)]
+        ins = [5, 0, 7, 6, *probes, 100.0, 400, wp.vec2(0.3, 0.3), wp.vec2(0.0, 0.0)]
+        ins += [0.05, 0.05, 8, wp.array([[3.0, 0.0, 0.0]], dtype=float), wp.array([2.0], dtype=float)]
+        size = wp.array([wp.vec3(0.4, 0.35, 0.5)], dtype=wp.vec3)
+        ins += [wp.array([10], dtype=int), wp.array([0], dtype=int), size]
+        outs = [q, wp.zeros((1, 12), dtype=float), wp.zeros(1, dtype=int)]
+        xmat = wp.array(np.tile(np.eye(3, dtype=np.float32), (1, 2, 1, 1)), dtype=wp.mat33)
+        wp.launch(disturb_object_midway, dim=1, inputs=[*ins, xpos, xmat], outputs=outs)
+        return q.numpy()[0, 7:9]
+
+    free = land([(-1.0, 0.0), (-1.0, 0.1)])  # feet far behind: the drawn side, as drawn
+    np.testing.assert_allclose([free[0], abs(free[1])], [1.0, 0.3], atol=1e-5)
+    np.testing.assert_allclose(land([(0.9, 0.3), (-1.0, 0.0)]), [1.0, -0.3], atol=1e-5)  # +y blocked
+    np.testing.assert_allclose(land([(-1.0, 0.0), (0.9, -0.3)]), [1.0, 0.3], atol=1e-5)  # -y blocked
+    both = land([(0.78, 0.3), (0.78, -0.3)])  # both sides blocked until 5 cm further away
+    np.testing.assert_allclose([both[0], abs(both[1])], [1.05, 0.3], atol=1e-5)
+
+
+def test_robot_probes_cover_every_collision_geom(env):
+    from helom.envs.planner.disturb import RobotProbes
+
+    mjm = env.core.sim.mjm
+    probes = RobotProbes.of(mjm, list(env.object_geoms), "cpu")
+    geoms = set(probes.geom.numpy().tolist())
+    robot = {g for g in range(mjm.ngeom) if mjm.geom_bodyid[g] != 0 and g not in set(env.object_geoms)}
+    colliding = {g for g in robot if mjm.geom_contype[g] or mjm.geom_conaffinity[g]}
+    assert geoms == colliding and "chassis" in {mjm.geom(g).name for g in geoms}
+    off, geom = probes.offset.numpy(), probes.geom.numpy()
+    for g in geoms:  # probes span the geom (capsule axis / box face) no sparser than 5 cm
+        pts = off[geom == g]
+        span = pts.max(0) - pts.min(0)
+        sz = mjm.geom_size[g]
+        if mjm.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            assert span[2] == pytest.approx(2 * sz[1], abs=1e-6) and len(pts) >= 2 * sz[1] / 0.05 + 1
+        if mjm.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            np.testing.assert_allclose(span[:2], 2 * sz[:2], atol=1e-6)
 
 
 def test_irregular_object_scene(controller_dir):
@@ -398,6 +453,16 @@ def test_state_dict_roundtrip_is_exact(env):
     again = (env.step(a)[0]["critic"], env.rewards_t, env.core.sim.t.qpos)
     for x, y in zip(first, again, strict=True):
         torch.testing.assert_close(x, y, rtol=0, atol=0)
+    # a full checkpoint keeps the curriculum's episodes-since-change; one written before it existed
+    # loads with 0 (the level then waits one generation, kernels/curriculum.py)
+    assert "curriculum_since" in state
+    since = wp.to_torch(env.curriculum.since)
+    since.fill_(5.0)
+    env.load_state_dict(state)
+    torch.testing.assert_close(since, state["curriculum_since"].to(since.device))
+    since.fill_(5.0)
+    env.load_state_dict({k: v for k, v in state.items() if k != "curriculum_since"})
+    assert bool((since == 0).all())
 
 
 def test_first_episodes_are_staggered_and_count_from_their_own_start(env):

@@ -102,6 +102,44 @@ def test_per_world_groups_and_seeding():
     assert not np.allclose(first.target.numpy(), other.target.numpy())
 
 
+def test_a_level_waits_one_generation_after_a_change():
+    # Fixed-length episodes end early only when they fail, so the first to finish after a change (or
+    # after a resume) are failures: with the gate the level waits until one generation (NWORLD
+    # episodes) has been counted, without it the first two failures demote it.
+    def run(min_per_world):
+        cfg = dataclasses.replace(CurriculumConfig(), ema_alpha=0.5, min_episodes_per_world=min_per_world)
+        cur = Curriculum(NWORLD, cfg, range_lo=[-3.0], range_hi=[3.0])
+        cur.level.assign(np.array([[2]], np.int32))
+        cur.sample(imask(np.ones(NWORLD)))
+        early = np.zeros(NWORLD)
+        early[:2] = 1  # two early failures (tilts)
+        cur.update(imask(early), fsucc(np.zeros((NWORLD, 1))))
+        after_failures = int(cur.level.numpy()[0, 0])
+        late = 1 - early  # the other six end at the time limit, all successes
+        cur.update(imask(late), fsucc(np.ones((NWORLD, 1))))
+        return after_failures, int(cur.level.numpy()[0, 0]), cur
+
+    assert run(0.0)[:2] == (1, 1)  # demoted by the early failures; the successes count at level 1 no more
+    held, moved, cur = run(1.0)
+    assert (held, moved) == (2, 3)  # 2 of 8 counted: held; all 8 counted (EMA 0.99): promoted
+    np.testing.assert_array_equal(cur.since.numpy(), 0.0)  # the next change waits a generation again
+    cur.sample(imask(np.ones(NWORLD)))
+    cur.update(imask(np.ones(NWORLD) - np.eye(NWORLD)[0]), fsucc(np.zeros((NWORLD, 1))))
+    assert cur.level.numpy()[0, 0] == 3 and cur.since.numpy()[0, 0] == NWORLD - 1
+    cur.update(imask(np.eye(NWORLD)[0]), fsucc(np.zeros((NWORLD, 1))))
+    assert cur.level.numpy()[0, 0] == 2
+
+
+def test_staggered_first_episodes_are_not_judged():
+    from kernels.planner_outcome import judged_episodes
+
+    done = wp.array([1, 1, 0, 1], dtype=int)
+    start = wp.array([0, 37, 12, 0], dtype=int)  # world 1 began 37 steps into its 25 s: cut short
+    judged = wp.zeros(4, dtype=int)
+    wp.launch(judged_episodes, dim=4, inputs=[done, start], outputs=[judged])
+    np.testing.assert_array_equal(judged.numpy(), [1, 0, 0, 1])
+
+
 def test_bad_config_is_rejected():
     with pytest.raises(ValueError, match="center"):
         Curriculum(NWORLD, CurriculumConfig(), range_lo=[0.0], range_hi=[1.0], center=[2.0])
@@ -109,6 +147,13 @@ def test_bad_config_is_rejected():
         Curriculum(
             NWORLD,
             dataclasses.replace(CurriculumConfig(), down_threshold=0.9),
+            range_lo=[0.0],
+            range_hi=[1.0],
+        )
+    with pytest.raises(ValueError, match="config"):
+        Curriculum(
+            NWORLD,
+            dataclasses.replace(CurriculumConfig(), min_episodes_per_world=-1.0),
             range_lo=[0.0],
             range_hi=[1.0],
         )

@@ -55,8 +55,11 @@ class PlannerEnvConfig:
     """Planner reward table (weights, sigmas, ablation switches use_turn_reward / use_phase_weights)."""
     termination: PlannerTerminationConfig = field(default_factory=PlannerTerminationConfig)
     """Success band, tilt reset, 25 s episode."""
-    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
-    """Target curriculum: 5 levels of y displacement and yaw, EMA of success (seed set by the env)."""
+    curriculum: CurriculumConfig = field(default_factory=lambda: CurriculumConfig(min_episodes_per_world=1.0))
+    """Target curriculum: 5 levels of y displacement and yaw, EMA of success (seed set by the env).
+    Our choice (paper silent): a level moves only after one generation of episodes since its last
+    change or since the env was built, and the staggered first episodes are not counted (both bias the
+    EMA low: kernels/curriculum.py module doc)."""
     use_curriculum: bool = True
     """False: the paper's "w/o curriculum" ablation, every target from the full range."""
     objects: ObjectRanges = field(default_factory=ObjectRanges)

@@ -2,13 +2,24 @@
 
 Neither is part of a training step; `PlannerEnv.disturb_midway` / `object_yaw` launch them after
 `step()`.
+
+The disturbance moves the object in one step (a person lifting it aside, as in Fig. 5). Moved blindly
+it could land on the legs or the chassis that were pushing it: the contact solver then throws it out
+of the overlap (femur, tibia and chassis overlaps of 1-11 cm were seen right after it), and 10 of the
+15 tilts of 32 disturbed CPU episodes (2026-12-24, before the clearance below) came within 0.6 s of
+the disturbance. So the object lands clear of the robot's collision geoms (`RobotProbes`: points
+along each geom with their radius): the drawn side if it is clear, else the other side, else moved
+further away from the robot in 5 cm steps.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import mujoco
+import numpy as np
 import torch
 import warp as wp
 
@@ -32,19 +43,110 @@ def _quat_mul(a: wp.quat, b: wp.quat) -> wp.quat:
     )
 
 
+@wp.func
+def _footprint_gap(foot: wp.vec2, center: wp.vec2, yaw: float, is_cyl: int, size: wp.vec3) -> float:
+    """Ground-plane distance from the point `foot` to the footprint of an upright object (box of full
+    extents size.x x size.y turned by `yaw`, or cylinder of diameter size.x) at `center`; < 0 inside."""
+    rel = foot - center
+    if is_cyl != 0:
+        return wp.length(rel) - 0.5 * size[0]
+    c = wp.cos(yaw)
+    s = wp.sin(yaw)
+    x = wp.abs(c * rel[0] + s * rel[1]) - 0.5 * size[0]
+    y = wp.abs(-s * rel[0] + c * rel[1]) - 0.5 * size[1]
+    if x <= 0.0 and y <= 0.0:
+        return wp.max(x, y)
+    return wp.length(wp.vec2(wp.max(x, 0.0), wp.max(y, 0.0)))
+
+
+@wp.func
+def _clear_of_robot(
+    geom_xpos_in: wp.array2d[wp.vec3],
+    geom_xmat_in: wp.array2d[wp.mat33],
+    probe_geom: wp.array[int],
+    probe_offset: wp.array[wp.vec3],
+    probe_radius: wp.array[float],
+    worldid: int,
+    center: wp.vec2,
+    yaw: float,
+    is_cyl: int,
+    size: wp.vec3,
+    clearance: float,
+) -> int:
+    """1 if every robot probe is at least its radius + `clearance` from the object's footprint."""
+    for k in range(probe_geom.shape[0]):
+        g = probe_geom[k]
+        p = geom_xpos_in[worldid, g] + geom_xmat_in[worldid, g] * probe_offset[k]
+        if _footprint_gap(wp.vec2(p[0], p[1]), center, yaw, is_cyl, size) < probe_radius[k] + clearance:
+            return 0
+    return 1
+
+
+@dataclass
+class RobotProbes:
+    """Points covering the robot's collision geoms, for the disturbance's landing check: probe k is
+    `offset[k]` in geom `geom[k]`'s frame with radius `radius[k]` (spheres: the center; capsules and
+    cylinders: points along the axis; boxes: a grid over the face through the center, radius the half
+    height; other types: the center with the bounding radius). Spacing <= `spacing` m."""
+
+    geom: wp.array
+    offset: wp.array
+    radius: wp.array
+
+    @classmethod
+    def of(cls, mjm: mujoco.MjModel, exclude: list[int], device, spacing: float = 0.05) -> RobotProbes:
+        g_all, off, rad = [], [], []
+        for g in range(mjm.ngeom):
+            collides = mjm.geom_contype[g] or mjm.geom_conaffinity[g]
+            if g in exclude or mjm.geom_bodyid[g] == 0 or not collides:
+                continue
+            t, sz = int(mjm.geom_type[g]), mjm.geom_size[g]  # int: numpy ints miss `in` on mjtGeom
+            if t == mujoco.mjtGeom.mjGEOM_SPHERE:
+                pts, r = [(0.0, 0.0, 0.0)], sz[0]
+            elif t in (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER)):
+                n = int(np.ceil(2 * sz[1] / spacing)) + 1
+                pts, r = [(0.0, 0.0, z) for z in np.linspace(-sz[1], sz[1], n)], sz[0]
+            elif t == mujoco.mjtGeom.mjGEOM_BOX:
+                nx, ny = (int(np.ceil(2 * h / spacing)) + 1 for h in sz[:2])
+                xs, ys = np.linspace(-sz[0], sz[0], nx), np.linspace(-sz[1], sz[1], ny)
+                pts, r = [(x, y, 0.0) for x in xs for y in ys], sz[2]
+            else:
+                pts, r = [(0.0, 0.0, 0.0)], mjm.geom_rbound[g]
+            g_all += [g] * len(pts)
+            off += pts
+            rad += [float(r)] * len(pts)
+        return cls(
+            geom=wp.array(np.array(g_all, np.int32), dtype=int, device=device),
+            offset=wp.array(np.array(off, np.float32).reshape(-1, 3), dtype=wp.vec3, device=device),
+            radius=wp.array(np.array(rad, np.float32), dtype=float, device=device),
+        )
+
+
 @wp.kernel
 def disturb_object_midway(
     # In:
     seed: int,
+    base_qposadr: int,
     object_qposadr: int,
     object_dofadr: int,
+    probe_geom: wp.array[int],
+    probe_offset: wp.array[wp.vec3],
+    probe_radius: wp.array[float],
     fraction: float,
     latest_step: int,
     shift: wp.vec2,
     turn: wp.vec2,
+    clearance: float,
+    away_step: float,
+    away_steps: int,
     target_in: wp.array2d[float],
     d_task_in: wp.array[float],
     episode_step_in: wp.array[int],
+    object_type_in: wp.array[int],
+    object_size_in: wp.array[wp.vec3],
+    # Data in:
+    geom_xpos_in: wp.array2d[wp.vec3],
+    geom_xmat_in: wp.array2d[wp.mat33],
     # Data out:
     qpos_out: wp.array2d[float],
     qvel_out: wp.array2d[float],
@@ -55,7 +157,10 @@ def disturb_object_midway(
 
     Fires when the object has covered (1 - fraction) of its start distance to the target, or at
     `latest_step`: the object jumps sideways (perpendicular to object -> target, random side) by
-    U(shift) m and turns by +-U(turn) rad about world z, and stops.
+    U(shift) m and turns by +-U(turn) rad about world z, and stops. It lands at least `clearance` m
+    from the robot (`RobotProbes`): the drawn side, else the other, else each side again moved
+    `away_step` m further from the robot base, up to `away_steps` times (module doc); if nothing is
+    clear, the last candidate.
     """
     worldid = wp.tid()
     if disturbed_out[worldid] != 0 or episode_step_in[worldid] < 1:
@@ -80,8 +185,37 @@ def disturb_object_midway(
     if d > 1.0e-6:
         n = delta / d
     perp = wp.vec2(-n[1], n[0])
-    qpos_out[worldid, a] = qpos_out[worldid, a] + side * mag * perp[0]
-    qpos_out[worldid, a + 1] = qpos_out[worldid, a + 1] + side * mag * perp[1]
+    p = wp.vec2(qpos_out[worldid, a], qpos_out[worldid, a + 1])
+    away = p - wp.vec2(qpos_out[worldid, base_qposadr], qpos_out[worldid, base_qposadr + 1])
+    if wp.length(away) > 1.0e-6:
+        away = wp.normalize(away)
+    yaw = quat_yaw(free_quat(qpos_out, worldid, a)) + dyaw
+    is_cyl = object_type_in[worldid]
+    size = object_size_in[worldid]
+    best = p + side * mag * perp
+    found = int(0)  # noqa: UP018 (Warp: dynamic, not constant)
+    for i in range(away_steps + 1):
+        for j in range(2):
+            if found == 0:
+                s = side
+                if j == 1:
+                    s = -side
+                best = p + s * mag * perp + float(i) * away_step * away
+                found = _clear_of_robot(
+                    geom_xpos_in,
+                    geom_xmat_in,
+                    probe_geom,
+                    probe_offset,
+                    probe_radius,
+                    worldid,
+                    best,
+                    yaw,
+                    is_cyl,
+                    size,
+                    clearance,
+                )
+    qpos_out[worldid, a] = best[0]
+    qpos_out[worldid, a + 1] = best[1]
     q = _quat_mul(yaw_quat(dyaw), free_quat(qpos_out, worldid, a))
     for i in range(4):
         qpos_out[worldid, a + 3 + i] = q[i]
@@ -111,25 +245,40 @@ def disturb_midway(
     latest_step: int = 400,
     shift: tuple[float, float] = (0.2, 0.4),
     turn: tuple[float, float] = (math.radians(20.0), math.radians(45.0)),
+    clearance: float = 0.05,
+    away_step: float = 0.05,
+    away_steps: int = 8,
 ) -> None:
     """Launch `disturb_object_midway` on `env`'s worlds not yet `disturbed`: once the object has covered
     (1 - fraction) of its start distance to the target (or at `latest_step`), it jumps sideways by
-    U(shift) m and turns by +-U(turn) rad."""
+    U(shift) m and turns by +-U(turn) rad, landing `clearance` m clear of the robot's collision geoms
+    (`env.robot_probes`; module doc)."""
     d = env.core.sim.d
     wp.launch(
         disturb_object_midway,
         dim=env.num_envs,
         inputs=[
             int(seed),
+            env.core.base_qposadr,
             env.object_qposadr,
             env.object_dofadr,
+            env.robot_probes.geom,
+            env.robot_probes.offset,
+            env.robot_probes.radius,
             float(fraction),
             int(latest_step),
             wp.vec2(*shift),
             wp.vec2(*turn),
+            float(clearance),
+            float(away_step),
+            int(away_steps),
             env.target,
             env.reward.d_task,
             env.episode_step,
+            env.object_type,
+            env.object_size,
+            d.geom_xpos,
+            d.geom_xmat,
         ],
         outputs=[d.qpos, d.qvel, env.disturbed],
         device=env.core.sim.device,

@@ -25,7 +25,7 @@ import warp as wp
 
 from helom.envs.locomotion import FRONT_FEET, LocomotionCore, stagger_first_episodes
 from helom.envs.planner.config import PlannerEnvConfig, friction_average, planner_scene
-from helom.envs.planner.disturb import disturb_midway, object_yaw
+from helom.envs.planner.disturb import RobotProbes, disturb_midway, object_yaw
 from helom.envs.planner.frozen_policy import (
     FrozenController,
     FrozenPolicy,
@@ -47,7 +47,7 @@ from kernels.commands import COMMAND_LAYOUT, P_LF_Y, P_RF_Y
 from kernels.curriculum import PLANNER_TARGET_HI, PLANNER_TARGET_LO, Curriculum
 from kernels.planner_command import planner_command
 from kernels.planner_obs import PlannerObs, PlannerPrivilegedObs, planner_privileged_obs
-from kernels.planner_outcome import finish_planner_episodes, planner_outcome
+from kernels.planner_outcome import finish_planner_episodes, judged_episodes, planner_outcome
 from kernels.planner_rewards import PLANNER_TERMS, PlannerReward, PlannerTermination
 from kernels.reward_table import RewardTerm
 from kernels.rewards import Termination
@@ -168,6 +168,7 @@ class PlannerEnv:
             self.success_time = wp.full(n, -1.0, dtype=float)
             self.step_success = wp.zeros(n, dtype=int)
             self.done = wp.zeros(n, dtype=int)
+            self.judged = wp.zeros(n, dtype=int)  # done and counted by the curriculum
             self.time_out = wp.zeros(n, dtype=int)
             self.success2d = wp.zeros((n, 2), dtype=float)
             self.end_on_success_flag = wp.array([int(cfg.end_on_success)], dtype=int)
@@ -180,6 +181,8 @@ class PlannerEnv:
             self.last_yaw_error = wp.zeros(n, dtype=float)  # theta_z there (rad)
             self.disturbed = wp.zeros(n, dtype=int)
             self.object_yaw_out = wp.zeros(n, dtype=float)  # written by object_yaw()
+        # where the Fig. 5 disturbance may land the object (evaluation only)
+        self.robot_probes = RobotProbes.of(mjm, list(self.object_geoms), dev)
 
         self.robot_fall = Termination(n, cfg.robot_fall, base_qposadr=core.base_qposadr, device=dev)
         self.termination = PlannerTermination(
@@ -387,7 +390,8 @@ class PlannerEnv:
             ],
         )
         if self.cfg.use_curriculum:
-            self.curriculum.update(self.done, self.success2d)
+            wp.launch(judged_episodes, dim=n, inputs=[self.done, self.episode_start], outputs=[self.judged])
+            self.curriculum.update(self.judged, self.success2d)
         self._reset_masked(self.done)
         self._observe()
 
@@ -512,6 +516,9 @@ class PlannerEnv:
             if k in ("last_distance", "last_yaw_error") and k not in state:
                 continue  # logs only, not kept by checkpoints before 2026-12-18
             if k == "episode_start" and k not in state:  # checkpoints before the stagger: no offset
+                a.zero_()
+                continue
+            if k == "curriculum_since" and k not in state:  # before 2026-12-24: wait one generation
                 a.zero_()
                 continue
             wp.to_torch(a).copy_(state[k])

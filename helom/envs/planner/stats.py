@@ -72,6 +72,7 @@ def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
         "curriculum_target": c.target,
         "curriculum_target_level": c.target_level,
         "curriculum_rng": c.rng_counter,
+        "curriculum_since": c.since,
         "last_valid": env.last_valid,
         "last_outcome": env.last_outcome,
         "last_time": env.last_time,
