@@ -126,9 +126,41 @@ def make_env(
 
 
 def _cat(parts: list[FirstEpisodes]) -> FirstEpisodes:
-    return FirstEpisodes(
-        **{f.name: torch.cat([getattr(p, f.name) for p in parts]) for f in dataclasses.fields(FirstEpisodes)}
-    )
+    def cat(name: str) -> torch.Tensor | None:
+        xs = [getattr(p, name) for p in parts]
+        return None if any(x is None for x in xs) else torch.cat(xs)
+
+    return FirstEpisodes(**{f.name: cat(f.name) for f in dataclasses.fields(FirstEpisodes)})
+
+
+def _head(x: torch.Tensor | None, n: int) -> torch.Tensor | None:
+    return None if x is None else x[:n]
+
+
+def end_contact_summary(ep: FirstEpisodes) -> dict | None:
+    """Why objects tip (issue 14): per outcome, the share of episodes in which each robot part
+    touched the object in the episode's last 0.5 s (kernels.object_contacts.PARTS) and the median of
+    the highest contact point over those that touched it (m)."""
+    from helom.envs.planner import OUTCOME_NAMES
+    from kernels.object_contacts import PARTS
+
+    if ep.end_contact is None:
+        return None
+    flags, height = ep.end_contact[:, : len(PARTS)] > 0, ep.end_contact[:, len(PARTS)]
+    out = {}
+    for code, name in enumerate(OUTCOME_NAMES):
+        m = ep.outcome == code
+        if not bool(m.any()):
+            continue
+        touched = m & flags.any(1)
+        share = flags[m].float().mean(0)
+        out[name] = {
+            "episodes": int(m.sum()),
+            "touching_pct": {p: round(100.0 * float(share[k]), 1) for k, p in enumerate(PARTS)},
+            "no_contact_pct": round(100.0 * float(1.0 - touched.sum() / m.sum()), 1),
+            "max_height_m_median": round(float(height[touched].median()), 3) if bool(touched.any()) else None,
+        }
+    return out
 
 
 def _group(ep: FirstEpisodes, mask: torch.Tensor) -> dict:
@@ -240,7 +272,7 @@ def evaluate_episodes(
             watch=n,
         )
         ep = first_episodes(r)
-        parts.append(FirstEpisodes(**{f.name: getattr(ep, f.name)[:n] for f in dataclasses.fields(ep)}))
+        parts.append(FirstEpisodes(**{f.name: _head(getattr(ep, f.name), n) for f in dataclasses.fields(ep)}))
         remaining -= n
         rnd += 1
     ep = _cat(parts)
@@ -270,6 +302,7 @@ def evaluate_episodes(
         res["unfinished"] = int((outcome < 0).sum())
     res["per_object"] = per_object(ep, env.primitive)
     res["front_foot_contact"] = contact_summary(ep)
+    res["end_contact"] = end_contact_summary(ep)
     if verbose:
         print_method(label, res)
     return res

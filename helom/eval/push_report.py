@@ -22,6 +22,14 @@ def print_method(label: str, res: dict) -> None:
         feet = ", ".join(f"{f} {v:.1f} %" for f, v in zip(c["feet"], c["share_pct"], strict=True))
         none = f"none in {c['no_foot_contact_pct']:.0f} % of the episodes"
         print(f"  {'':40s} front foot on the object: {feet} of the steps; {none}")
+    ends = res.get("end_contact") or {}
+    for name in ("tilt", "success"):
+        e = ends.get(name)
+        if e:
+            parts = ", ".join(f"{p} {v:.0f} %" for p, v in e["touching_pct"].items() if v > 0) or "nothing"
+            h = e["max_height_m_median"]
+            high = "" if h is None else f"; highest contact (median) {h:.2f} m"
+            print(f"  {'':40s} last 0.5 s of the {e['episodes']} {name} episodes: {parts}{high}")
 
 
 def print_table(results: dict) -> None:

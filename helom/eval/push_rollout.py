@@ -32,9 +32,12 @@ import warp as wp
 
 from helom.eval.push_scenarios import Scenario, quat_yaw, setup_scenarios, wrap
 from helom.eval.stats import Progress
+from kernels.object_contacts import ObjectContactParts
 
 CHECK_EVERY = 50
 """Control steps between the early-exit checks (each one host sync of a single flag)."""
+END_WINDOW_S = 0.5
+"""`Rollout.end_contact` covers the last this many seconds of each world's first episode."""
 
 
 @dataclass
@@ -76,6 +79,10 @@ class Rollout:
     """(S + 1, n, nfoot) front-foot / object contact flags after step i (row 0: zeros)."""
     pre_disturb_qpos: torch.Tensor | None = None
     """(S, n, nq): the state after step i before the disturbance (disturbed traces only)."""
+    end_contact: torch.Tensor | None = None
+    """(n, len(PARTS) + 1): over the last END_WINDOW_S of each world's first episode, 1 per robot part
+    (kernels.object_contacts.PARTS) that touched the object, then the highest contact point (m);
+    zeros for a world whose first episode did not end."""
 
     @property
     def steps(self) -> int:
@@ -173,6 +180,16 @@ def rollout(
             if disturb is not None:
                 b["pre_disturb_qpos"] = torch.zeros((steps, n, nq), device=dev)
         disturbed_t = wp.to_torch(env.disturbed)
+        parts = ObjectContactParts(
+            n,
+            [sim.mjm.geom(g).name for g in range(sim.mjm.ngeom)],
+            env.robot_geoms,
+            env.object_geoms,
+            sim.device,
+        )
+        parts_t = wp.to_torch(parts.out)
+        window = torch.zeros((max(1, round(END_WINDOW_S / env.dt)), *parts_t.shape), device=dev)
+        b["end_contact"] = torch.zeros_like(parts_t)
         finished = torch.zeros(n, dtype=torch.bool, device=dev)
         first_reach = torch.full((n,), -1, dtype=torch.int64, device=dev)
         run = 0
@@ -196,6 +213,10 @@ def rollout(
                 )
             b["done"][i] = done
             b["foot_contact_steps"] += contact_t * in_first[:, None]  # how the planner pushes (issue 14)
+            parts.compute(sim.d)  # what touched the object, and how high (why objects tip, issue 14)
+            window[i % window.shape[0]] = parts_t
+            ends = (done & in_first)[:, None]
+            b["end_contact"] = torch.where(ends, window.amax(0), b["end_contact"])
             in_first &= ~done
             b["outcome"][i] = env.last_outcome_t
             b["end_time"][i] = env.last_time_t
@@ -249,6 +270,8 @@ class FirstEpisodes:
     """(n, 3) extents at the start (Rollout.object_size)."""
     foot_contact_share: torch.Tensor
     """(n, nfoot): share of the episode's control steps after which that front foot touched the object."""
+    end_contact: torch.Tensor | None = None
+    """(n, len(PARTS) + 1): Rollout.end_contact (parts touching in the episode's last 0.5 s, height)."""
 
 
 def first_episodes(r: Rollout) -> FirstEpisodes:
@@ -272,6 +295,7 @@ def first_episodes(r: Rollout) -> FirstEpisodes:
         object_params=r.object_params,
         object_size=r.object_size,
         foot_contact_share=r.foot_contact_steps / torch.where(ended, first + 1, r.steps)[:, None],
+        end_contact=r.end_contact,
     )
 
 

@@ -390,7 +390,7 @@ def test_robot_probes_cover_every_collision_geom(env):
     from helom.envs.planner.disturb import RobotProbes
 
     mjm = env.core.sim.mjm
-    probes = RobotProbes.of(mjm, list(env.object_geoms), "cpu")
+    probes = RobotProbes.of(mjm, env.robot_geoms, "cpu")
     geoms = set(probes.geom.numpy().tolist())
     robot = {g for g in range(mjm.ngeom) if mjm.geom_bodyid[g] != 0 and g not in set(env.object_geoms)}
     colliding = {g for g in robot if mjm.geom_contype[g] or mjm.geom_conaffinity[g]}

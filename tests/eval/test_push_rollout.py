@@ -111,6 +111,15 @@ def test_table_episodes_success_and_time_match_the_record(policies, host_copies)
     # a time-out ends outside the band; its final distance is the row it ended on
     assert ep.final_distance[1] == r.distance[first_end[1], 1] and ep.final_distance[1] > BAND[0]
     assert not bool(r.reached[:, 1].any())
+    # the parts that touched the object in the episode's last 0.5 s: a front foot seen by the contact
+    # flags is a foot there too (the same contact test), and a height comes with any contact
+    from kernels.object_contacts import PARTS
+
+    assert r.end_contact.shape == (2, len(PARTS) + 1)
+    for w in range(2):
+        last = r.contact[max(1, int(first_end[w]) + 2 - 25) : int(first_end[w]) + 2, w]
+        assert bool(last.any()) <= bool(r.end_contact[w, PARTS.index("foot")] > 0)
+        assert bool((r.end_contact[w, : len(PARTS)] > 0).any()) == bool(r.end_contact[w, -1] > 0)
 
 
 def test_traces_hold_after_success_and_match_the_distances(policies, host_copies):

@@ -82,6 +82,16 @@ def _clear_of_robot(
     return 1
 
 
+def robot_collision_geoms(mjm: mujoco.MjModel, object_geoms) -> list[int]:
+    """The geoms that can touch the object: on a body (not the world), colliding, not the object's."""
+    skip = {int(g) for g in object_geoms}
+    return [
+        g
+        for g in range(mjm.ngeom)
+        if g not in skip and mjm.geom_bodyid[g] != 0 and (mjm.geom_contype[g] or mjm.geom_conaffinity[g])
+    ]
+
+
 @dataclass
 class RobotProbes:
     """Points covering the robot's collision geoms, for the disturbance's landing check: probe k is
@@ -94,12 +104,10 @@ class RobotProbes:
     radius: wp.array
 
     @classmethod
-    def of(cls, mjm: mujoco.MjModel, exclude: list[int], device, spacing: float = 0.05) -> RobotProbes:
+    def of(cls, mjm: mujoco.MjModel, geoms: list[int], device, spacing: float = 0.05) -> RobotProbes:
+        """Probes of `geoms` (`robot_collision_geoms`)."""
         g_all, off, rad = [], [], []
-        for g in range(mjm.ngeom):
-            collides = mjm.geom_contype[g] or mjm.geom_conaffinity[g]
-            if g in exclude or mjm.geom_bodyid[g] == 0 or not collides:
-                continue
+        for g in geoms:
             t, sz = int(mjm.geom_type[g]), mjm.geom_size[g]  # int: numpy ints miss `in` on mjtGeom
             if t == mujoco.mjtGeom.mjGEOM_SPHERE:
                 pts, r = [(0.0, 0.0, 0.0)], sz[0]

@@ -25,7 +25,7 @@ import warp as wp
 
 from helom.envs.locomotion import FRONT_FEET, LocomotionCore, stagger_first_episodes
 from helom.envs.planner.config import PlannerEnvConfig, friction_average, planner_scene
-from helom.envs.planner.disturb import RobotProbes, disturb_midway, object_yaw
+from helom.envs.planner.disturb import RobotProbes, disturb_midway, object_yaw, robot_collision_geoms
 from helom.envs.planner.frozen_policy import (
     FrozenController,
     FrozenPolicy,
@@ -181,8 +181,9 @@ class PlannerEnv:
             self.last_yaw_error = wp.zeros(n, dtype=float)  # theta_z there (rad)
             self.disturbed = wp.zeros(n, dtype=int)
             self.object_yaw_out = wp.zeros(n, dtype=float)  # written by object_yaw()
+        self.robot_geoms = robot_collision_geoms(mjm, self.object_geoms)  # those that can touch the object
         # where the Fig. 5 disturbance may land the object (evaluation only)
-        self.robot_probes = RobotProbes.of(mjm, list(self.object_geoms), dev)
+        self.robot_probes = RobotProbes.of(mjm, self.robot_geoms, dev)
 
         self.robot_fall = Termination(n, cfg.robot_fall, base_qposadr=core.base_qposadr, device=dev)
         self.termination = PlannerTermination(
