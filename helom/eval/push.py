@@ -139,27 +139,36 @@ def _head(x: torch.Tensor | None, n: int) -> torch.Tensor | None:
 
 def end_contact_summary(ep: FirstEpisodes) -> dict | None:
     """Why objects tip (issue 14): per outcome, the share of episodes in which each robot part
-    touched the object in the episode's last 0.5 s (kernels.object_contacts.PARTS) and the median of
-    the highest contact point over those that touched it (m)."""
+    touched the object in the episode's last 0.5 s (kernels.object_contacts.PARTS), and over those
+    that touched it the medians of the highest contact point (m) and of the largest |normal z|; for
+    the tilts also `at_onset`, the same over the 0.5 s before the object first tilted 10 deg (a face
+    tilted 40 deg has |normal z| 0.64: the end window mixes the tipping's cause with its effect)."""
     from helom.envs.planner import OUTCOME_NAMES
-    from kernels.object_contacts import PARTS
+    from kernels.object_contacts import HEIGHT, NORMAL_Z, PARTS
 
     if ep.end_contact is None:
         return None
-    flags, height = ep.end_contact[:, : len(PARTS)] > 0, ep.end_contact[:, len(PARTS)]
-    out = {}
-    for code, name in enumerate(OUTCOME_NAMES):
-        m = ep.outcome == code
-        if not bool(m.any()):
-            continue
+
+    def stats(x: torch.Tensor, m: torch.Tensor) -> dict:
+        flags, height, nz = x[:, : len(PARTS)] > 0, x[:, HEIGHT], x[:, NORMAL_Z]
         touched = m & flags.any(1)
         share = flags[m].float().mean(0)
-        out[name] = {
+        med = lambda v: round(float(v[touched].median()), 3) if bool(touched.any()) else None  # noqa: E731
+        return {
             "episodes": int(m.sum()),
             "touching_pct": {p: round(100.0 * float(share[k]), 1) for k, p in enumerate(PARTS)},
             "no_contact_pct": round(100.0 * float(1.0 - touched.sum() / m.sum()), 1),
-            "max_height_m_median": round(float(height[touched].median()), 3) if bool(touched.any()) else None,
+            "max_height_m_median": med(height),
+            "max_normal_z_median": med(nz),
         }
+
+    out = {}
+    for code, name in enumerate(OUTCOME_NAMES):
+        m = ep.outcome == code
+        if bool(m.any()):
+            out[name] = stats(ep.end_contact, m)
+            if name == "tilt" and ep.onset_contact is not None:
+                out[name]["at_onset"] = stats(ep.onset_contact, m)
     return out
 
 

@@ -23,13 +23,14 @@ def print_method(label: str, res: dict) -> None:
         none = f"none in {c['no_foot_contact_pct']:.0f} % of the episodes"
         print(f"  {'':40s} front foot on the object: {feet} of the steps; {none}")
     ends = res.get("end_contact") or {}
-    for name in ("tilt", "success"):
-        e = ends.get(name)
+    tilt = ends.get("tilt") or {}
+    rows = [("last 0.5 s", "tilt", tilt), ("0.5 s before 10 deg", "tilt", tilt.get("at_onset"))]
+    for when, name, e in [*rows, ("last 0.5 s", "success", ends.get("success"))]:
         if e:
             parts = ", ".join(f"{p} {v:.0f} %" for p, v in e["touching_pct"].items() if v > 0) or "nothing"
-            h = e["max_height_m_median"]
-            high = "" if h is None else f"; highest contact (median) {h:.2f} m"
-            print(f"  {'':40s} last 0.5 s of the {e['episodes']} {name} episodes: {parts}{high}")
+            h, nz = e["max_height_m_median"], e["max_normal_z_median"]
+            high = "" if h is None else f"; highest contact {h:.2f} m, |normal z| {nz:.2f} (medians)"
+            print(f"  {'':40s} {when} of the {e['episodes']} {name} episodes: {parts}{high}")
 
 
 def print_table(results: dict) -> None:

@@ -33,11 +33,15 @@ import warp as wp
 from helom.eval.push_scenarios import Scenario, quat_yaw, setup_scenarios, wrap
 from helom.eval.stats import Progress
 from kernels.object_contacts import ObjectContactParts
+from kernels.planner_outcome import OUTCOME_NAMES
 
 CHECK_EVERY = 50
 """Control steps between the early-exit checks (each one host sync of a single flag)."""
 END_WINDOW_S = 0.5
 """`Rollout.end_contact` covers the last this many seconds of each world's first episode."""
+TILT = OUTCOME_NAMES.index("tilt")
+TILT_ONSET_DEG = 10.0
+"""`Rollout.onset_contact` is read when the object first tilts past this (the tilt reset is at 40)."""
 
 
 @dataclass
@@ -80,9 +84,13 @@ class Rollout:
     pre_disturb_qpos: torch.Tensor | None = None
     """(S, n, nq): the state after step i before the disturbance (disturbed traces only)."""
     end_contact: torch.Tensor | None = None
-    """(n, len(PARTS) + 1): over the last END_WINDOW_S of each world's first episode, 1 per robot part
-    (kernels.object_contacts.PARTS) that touched the object, then the highest contact point (m);
-    zeros for a world whose first episode did not end."""
+    """(n, len(PARTS) + 2): over the last END_WINDOW_S of each world's first episode, 1 per robot part
+    (kernels.object_contacts.PARTS) that touched the object, then the highest contact point (m) and the
+    largest |z| of a contact normal (HEIGHT, NORMAL_Z); zeros where the first episode did not end."""
+    onset_contact: torch.Tensor | None = None
+    """(n, len(PARTS) + 2): the same over the END_WINDOW_S before the object first tilted past
+    TILT_ONSET_DEG in the first episode (what started the tipping, before a tilted face biases the
+    normals); the end window where it passed 40 in one step; zeros where it never tilted."""
 
     @property
     def steps(self) -> int:
@@ -190,6 +198,10 @@ def rollout(
         parts_t = wp.to_torch(parts.out)
         window = torch.zeros((max(1, round(END_WINDOW_S / env.dt)), *parts_t.shape), device=dev)
         b["end_contact"] = torch.zeros_like(parts_t)
+        b["onset_contact"] = torch.zeros_like(parts_t)
+        onset_seen = torch.zeros(n, dtype=torch.bool, device=dev)
+        cos_onset = math.cos(math.radians(TILT_ONSET_DEG))
+        oq = env.object_qposadr + 3  # the object's (w, x, y, z)
         finished = torch.zeros(n, dtype=torch.bool, device=dev)
         first_reach = torch.full((n,), -1, dtype=torch.int64, device=dev)
         run = 0
@@ -215,8 +227,17 @@ def rollout(
             b["foot_contact_steps"] += contact_t * in_first[:, None]  # how the planner pushes (issue 14)
             parts.compute(sim.d)  # what touched the object, and how high (why objects tip, issue 14)
             window[i % window.shape[0]] = parts_t
-            ends = (done & in_first)[:, None]
-            b["end_contact"] = torch.where(ends, window.amax(0), b["end_contact"])
+            recent = window.amax(0)
+            ends = done & in_first
+            b["end_contact"] = torch.where(ends[:, None], recent, b["end_contact"])
+            cos_tilt = 1.0 - 2.0 * (qpos_t[:, oq + 1] ** 2 + qpos_t[:, oq + 2] ** 2)  # body z . world z
+            onset = (
+                in_first
+                & ~onset_seen
+                & ((~done & (cos_tilt < cos_onset)) | (ends & (env.last_outcome_t == TILT)))
+            )
+            b["onset_contact"] = torch.where(onset[:, None], recent, b["onset_contact"])
+            onset_seen |= onset
             in_first &= ~done
             b["outcome"][i] = env.last_outcome_t
             b["end_time"][i] = env.last_time_t
@@ -271,7 +292,10 @@ class FirstEpisodes:
     foot_contact_share: torch.Tensor
     """(n, nfoot): share of the episode's control steps after which that front foot touched the object."""
     end_contact: torch.Tensor | None = None
-    """(n, len(PARTS) + 1): Rollout.end_contact (parts touching in the episode's last 0.5 s, height)."""
+    """(n, len(PARTS) + 2): Rollout.end_contact (parts touching in the episode's last 0.5 s, height,
+    |normal z|)."""
+    onset_contact: torch.Tensor | None = None
+    """(n, len(PARTS) + 2): Rollout.onset_contact (the same before the object first tilted 10 deg)."""
 
 
 def first_episodes(r: Rollout) -> FirstEpisodes:
@@ -296,6 +320,7 @@ def first_episodes(r: Rollout) -> FirstEpisodes:
         object_size=r.object_size,
         foot_contact_share=r.foot_contact_steps / torch.where(ended, first + 1, r.steps)[:, None],
         end_contact=r.end_contact,
+        onset_contact=r.onset_contact,
     )
 
 

@@ -113,13 +113,13 @@ def test_table_episodes_success_and_time_match_the_record(policies, host_copies)
     assert not bool(r.reached[:, 1].any())
     # the parts that touched the object in the episode's last 0.5 s: a front foot seen by the contact
     # flags is a foot there too (the same contact test), and a height comes with any contact
-    from kernels.object_contacts import PARTS
+    from kernels.object_contacts import HEIGHT, PARTS
 
-    assert r.end_contact.shape == (2, len(PARTS) + 1)
+    assert r.end_contact.shape == r.onset_contact.shape == (2, len(PARTS) + 2)
     for w in range(2):
         last = r.contact[max(1, int(first_end[w]) + 2 - 25) : int(first_end[w]) + 2, w]
         assert bool(last.any()) <= bool(r.end_contact[w, PARTS.index("foot")] > 0)
-        assert bool((r.end_contact[w, : len(PARTS)] > 0).any()) == bool(r.end_contact[w, -1] > 0)
+        assert bool((r.end_contact[w, : len(PARTS)] > 0).any()) == bool(r.end_contact[w, HEIGHT] > 0)
 
 
 def test_traces_hold_after_success_and_match_the_distances(policies, host_copies):
@@ -181,6 +181,37 @@ def test_per_object_groups_count_every_episode():
     assert [b["outcomes"] for b in out["height_m"]][2] == {"success": 0, "timeout": 2, "tilt": 0, "fall": 0}
     assert out["height_m"][0]["range"] == [pytest.approx(0.3), pytest.approx(0.4667, abs=1e-3)]
     assert per_object(ep, primitive=False)["shape"]["irregular"]["episodes"] == n
+
+
+def test_end_contact_summary_per_outcome_and_at_the_tilt_onset():
+    from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TILT
+    from helom.eval.push import end_contact_summary
+    from helom.eval.push_rollout import FirstEpisodes
+    from kernels.object_contacts import HEIGHT, NORMAL_Z, PARTS
+
+    n, k = 4, len(PARTS)
+    end = torch.zeros((n, k + 2))
+    end[:2, PARTS.index("femur")], end[:2, HEIGHT], end[:2, NORMAL_Z] = 1.0, 0.4, 0.05  # two successes
+    end[2:, PARTS.index("foot")], end[2:, HEIGHT], end[2:, NORMAL_Z] = 1.0, torch.tensor([0.16, 0.2]), 0.6
+    onset = torch.zeros_like(end)
+    onset[2, PARTS.index("tibia")], onset[2, HEIGHT], onset[2, NORMAL_Z] = 1.0, 0.1, 0.3  # one touched
+    z = torch.zeros(n)
+    ep = FirstEpisodes(
+        outcome=torch.tensor([OUTCOME_SUCCESS] * 2 + [OUTCOME_TILT] * 2, dtype=torch.int32),
+        time=z, disturbed=z.bool(), start_distance=z, final_distance=z, final_yaw_error=z,
+        start_yaw_error=z, object_type=z.int(), object_params=torch.zeros((n, 18)),
+        object_size=torch.zeros((n, 3)), foot_contact_share=torch.zeros((n, 2)),
+        end_contact=end, onset_contact=onset,
+    )  # fmt: skip
+    out = end_contact_summary(ep)
+    assert set(out) == {"success", "tilt"} and out["success"]["touching_pct"]["femur"] == 100.0
+    assert out["success"]["max_height_m_median"] == pytest.approx(0.4) and "at_onset" not in out["success"]
+    assert out["tilt"]["touching_pct"]["foot"] == 100.0 and out["tilt"][
+        "max_normal_z_median"
+    ] == pytest.approx(0.6)
+    at = out["tilt"]["at_onset"]  # medians over the tilt episodes that touched the object then
+    assert at["touching_pct"]["tibia"] == 50.0 and at["no_contact_pct"] == 50.0
+    assert at["max_height_m_median"] == pytest.approx(0.1) and at["max_normal_z_median"] == pytest.approx(0.3)
 
 
 def test_evaluate_names_a_planner_whose_controller_is_not_here(tmp_path):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from kernels.object_contacts import PARTS, ObjectContactParts, part_of
+from kernels.object_contacts import HEIGHT, NORMAL_Z, PARTS, ObjectContactParts, part_of
 
 
 def test_parts_are_named_from_the_geom_names():
@@ -20,12 +20,15 @@ def test_parts_are_named_from_the_geom_names():
 
 
 class _Contacts:  # the fields of mujoco_warp's contact list that the kernel reads
-    def __init__(self, geom, worldid, dist, ctype, pos):
+    def __init__(self, geom, worldid, dist, ctype, pos, normal):
         self.geom = wp.array(np.array(geom, np.int32), dtype=wp.vec2i)
         self.worldid = wp.array(np.array(worldid, np.int32), dtype=int)
         self.dist = wp.array(np.array(dist, np.float32), dtype=float)
         self.type = wp.array(np.array(ctype, np.int32), dtype=int)
         self.pos = wp.array(np.array(pos, np.float32), dtype=wp.vec3)
+        frame = np.tile(np.eye(3, dtype=np.float32), (len(normal), 1, 1))
+        frame[:, 0] = np.array(normal, np.float32)  # the normal is the frame's first row
+        self.frame = wp.array(frame, dtype=wp.mat33)
 
 
 class _Data:
@@ -44,13 +47,14 @@ def test_flags_and_height_per_world():
         dist=[-0.001, -0.002, -0.003, 0.004, -0.001, -0.001],
         ctype=[1, 1, 1, 1, 0, 1],
         pos=[(0, 0, 0.12), (0, 0, 0.31), (0, 0, 0.0), (0, 0, 0.2), (0, 0, 0.1), (0, 0, 0.25)],
+        normal=[(1, 0, 0), (0.6, 0, -0.8), (0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0, 1)],
     )
     parts.compute(_Data(5, c))  # the 6th entry is stale (beyond nacon)
     out = parts.out.numpy()
     foot, tibia, chassis = (PARTS.index(p) for p in ("foot", "tibia", "chassis"))
-    expect = np.zeros((3, len(PARTS) + 1), np.float32)
-    expect[0, foot], expect[0, -1] = 1.0, 0.12  # the floor-object contact is not the robot's
-    expect[1, tibia], expect[1, -1] = 1.0, 0.31  # either order of the pair
+    expect = np.zeros((3, len(PARTS) + 2), np.float32)
+    expect[0, foot], expect[0, HEIGHT] = 1.0, 0.12  # the floor-object contact is not the robot's
+    expect[1, tibia], expect[1, HEIGHT], expect[1, NORMAL_Z] = 1.0, 0.31, 0.8  # either order; |n_z|
     # world 2: inside a margin (dist > 0), not a constraint, or stale: nothing
     np.testing.assert_allclose(out, expect, atol=1e-6)
     assert out[:, chassis].sum() == 0
