@@ -38,16 +38,6 @@ def part_of(name: str | None) -> int:
 
 
 @wp.kernel
-def zero_rows(
-    # Out:
-    out: wp.array2d[float],
-):
-    """out = 0; launch out.shape."""
-    i, j = wp.tid()
-    out[i, j] = 0.0
-
-
-@wp.kernel
 def object_contact_parts(
     # In:
     geom_part: wp.array[int],
@@ -65,8 +55,8 @@ def object_contact_parts(
 ):
     """out[w, k] = 1 if robot part k touches an object geom in world w, out[w, HEIGHT] = the highest
     such contact point (world z, m), out[w, NORMAL_Z] the largest |z| of their normals (the frame's
-    first row). Launch (naconmax,) after zeroing `out`; entries at or beyond nacon are stale and
-    skipped, as are contacts inside a positive margin (dist > 0).
+    first row). Launch (naconmax,) after zeroing `out` (heights are >= 0 on the ground); entries at or
+    beyond nacon are stale and skipped, as are contacts inside a positive margin (dist > 0).
 
     geom_part (ngeom,): PARTS index of a robot geom, -1 for the rest; geom_is_object (ngeom,) 0 / 1.
     """
@@ -121,7 +111,7 @@ class ObjectContactParts:
     def compute(self, d) -> None:
         """This step's parts and height from a mujoco_warp Data `d` (its contact list)."""
         c = d.contact
-        wp.launch(zero_rows, dim=self.out.shape, outputs=[self.out], device=self.device)
+        self.out.zero_()
         wp.launch(
             object_contact_parts,
             dim=c.dist.shape[0],
