@@ -362,14 +362,14 @@ def test_disturbance_lands_clear_of_the_front_feet():
     # object to the other side; probes on both sides, further away.
     from helom.envs.planner.disturb import disturb_object_midway
 
-    def land(feet):
+    def land(feet, turn=0.0):
         qpos = np.zeros((1, 14), np.float32)
         qpos[0, 3] = qpos[0, 10] = 1.0  # unit quaternions
         qpos[0, 7] = 1.0
         q = wp.array(qpos, dtype=float)
         xpos = wp.array(np.array([[[x, y, 0.02] for x, y in feet]], np.float32), dtype=wp.vec3)
         probes = [wp.array([0, 1], dtype=int), wp.zeros(2, dtype=wp.vec3), wp.zeros(2, dtype=float)]
-        ins = [5, 0, 7, 6, *probes, 100.0, 400, wp.vec2(0.3, 0.3), wp.vec2(0.0, 0.0)]
+        ins = [5, 0, 7, 6, *probes, 100.0, 400, wp.vec2(0.3, 0.3), wp.vec2(turn, turn)]
         ins += [0.05, 0.05, 8, wp.array([[3.0, 0.0, 0.0]], dtype=float), wp.array([2.0], dtype=float)]
         size = wp.array([wp.vec3(0.4, 0.35, 0.5)], dtype=wp.vec3)
         ins += [wp.array([10], dtype=int), wp.array([0], dtype=int), size]
@@ -384,6 +384,12 @@ def test_disturbance_lands_clear_of_the_front_feet():
     np.testing.assert_allclose(land([(-1.0, 0.0), (0.9, -0.3)]), [1.0, 0.3], atol=1e-5)  # -y blocked
     both = land([(0.78, 0.3), (0.78, -0.3)])  # both sides blocked until 5 cm further away
     np.testing.assert_allclose([both[0], abs(both[1])], [1.05, 0.3], atol=1e-5)
+    # the landing check uses the turned footprint: 5.5 cm behind the box turned 90 deg (its 0.35 m side
+    # along x) is clear, 3 cm behind the unturned one is not (it goes 5 cm further away)
+    wide = [(0.77, 0.3), (0.77, -0.3)]
+    np.testing.assert_allclose(land(wide)[0], 1.05, atol=1e-5)
+    turned = land(wide, turn=math.pi / 2)
+    np.testing.assert_allclose([turned[0], abs(turned[1])], [1.0, 0.3], atol=1e-5)
 
 
 def test_robot_probes_cover_every_collision_geom(env):

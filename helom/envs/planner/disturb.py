@@ -23,13 +23,15 @@ import numpy as np
 import torch
 import warp as wp
 
-from kernels.geometry import yaw_quat
+from kernels.geometry import point_box_distance, point_cylinder_distance, yaw_quat
 from kernels.math import free_quat, quat_yaw
 
 if TYPE_CHECKING:
     from helom.envs.planner.env import PlannerEnv
 
 wp.set_module_options({"enable_backward": False})
+
+_UNBOUNDED = wp.constant(1.0e6)  # half height of the footprint's solid: no distance along z
 
 
 @wp.func
@@ -44,19 +46,17 @@ def _quat_mul(a: wp.quat, b: wp.quat) -> wp.quat:
 
 
 @wp.func
-def _footprint_gap(foot: wp.vec2, center: wp.vec2, yaw: float, is_cyl: int, size: wp.vec3) -> float:
-    """Ground-plane distance from the point `foot` to the footprint of an upright object (box of full
-    extents size.x x size.y turned by `yaw`, or cylinder of diameter size.x) at `center`; < 0 inside."""
-    rel = foot - center
+def _footprint_distance(point: wp.vec2, center: wp.vec2, yaw: float, is_cyl: int, size: wp.vec3) -> float:
+    """Ground-plane distance from `point` to the footprint of an upright object (box of full extents
+    size.x x size.y turned by `yaw`, or cylinder of diameter size.x) at `center`; 0 inside
+    (kernels.geometry's convention, with the solid made unbounded in z)."""
+    p = wp.vec3(point[0], point[1], 0.0)
+    pos = wp.vec3(center[0], center[1], 0.0)
+    c, s = wp.cos(yaw), wp.sin(yaw)
+    rot = wp.mat33(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)  # about z, local -> world (row-major)
     if is_cyl != 0:
-        return wp.length(rel) - 0.5 * size[0]
-    c = wp.cos(yaw)
-    s = wp.sin(yaw)
-    x = wp.abs(c * rel[0] + s * rel[1]) - 0.5 * size[0]
-    y = wp.abs(-s * rel[0] + c * rel[1]) - 0.5 * size[1]
-    if x <= 0.0 and y <= 0.0:
-        return wp.max(x, y)
-    return wp.length(wp.vec2(wp.max(x, 0.0), wp.max(y, 0.0)))
+        return point_cylinder_distance(p, pos, rot, 0.5 * size[0], _UNBOUNDED)
+    return point_box_distance(p, pos, rot, wp.vec3(0.5 * size[0], 0.5 * size[1], _UNBOUNDED))
 
 
 @wp.func
@@ -73,11 +73,12 @@ def _clear_of_robot(
     size: wp.vec3,
     clearance: float,
 ) -> int:
-    """1 if every robot probe is at least its radius + `clearance` from the object's footprint."""
+    """1 if every robot probe is at least its radius + `clearance` from the object's footprint (a probe
+    inside it, distance 0, is never clear while radius + clearance > 0, as RobotProbes' radii are)."""
     for k in range(probe_geom.shape[0]):
         g = probe_geom[k]
         p = geom_xpos_in[worldid, g] + geom_xmat_in[worldid, g] * probe_offset[k]
-        if _footprint_gap(wp.vec2(p[0], p[1]), center, yaw, is_cyl, size) < probe_radius[k] + clearance:
+        if _footprint_distance(wp.vec2(p[0], p[1]), center, yaw, is_cyl, size) < probe_radius[k] + clearance:
             return 0
     return 1
 

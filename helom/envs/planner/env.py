@@ -15,6 +15,7 @@ import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -182,8 +183,6 @@ class PlannerEnv:
             self.disturbed = wp.zeros(n, dtype=int)
             self.object_yaw_out = wp.zeros(n, dtype=float)  # written by object_yaw()
         self.robot_geoms = robot_collision_geoms(mjm, self.object_geoms)  # those that can touch the object
-        # where the Fig. 5 disturbance may land the object (evaluation only)
-        self.robot_probes = RobotProbes.of(mjm, self.robot_geoms, dev)
 
         self.robot_fall = Termination(n, cfg.robot_fall, base_qposadr=core.base_qposadr, device=dev)
         self.termination = PlannerTermination(
@@ -470,6 +469,11 @@ class PlannerEnv:
     def set_end_on_success(self, value: bool) -> None:
         """End episodes at the first success (evaluation) or hold (training); graph-safe."""
         self.end_on_success_flag.fill_(int(bool(value)))
+
+    @cached_property
+    def robot_probes(self) -> RobotProbes:
+        """Where the Fig. 5 disturbance may land the object: built on its first use (evaluation only)."""
+        return RobotProbes.of(self.core.sim.mjm, self.robot_geoms, self.core.sim.device)
 
     def disturb_midway(self, seed: int = 0, **kwargs) -> None:
         """The Fig. 5 disturbance where not yet applied (helom/envs/planner/disturb.py `disturb_midway`
