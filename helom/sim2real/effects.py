@@ -84,6 +84,10 @@ class Param:
     bounds: Callable[[Scales], tuple[float, float]]
     grid: Callable[[Scales], list[float]]
     scale: Callable[[Scales], float] = lambda s: 1.0  # step scale of a linear parameter
+    per_joint_starts: bool = False
+    """Also start each joint at each grid value on its own (fit.coordinate_starts): for a parameter
+    whose gradient vanishes where it does not act (a torque limit above every torque the joint
+    needs), so that the joint-shared grid index cannot leave one joint stuck at a non-binding start."""
 
 
 # (param name, diffsim column(s), op) ; op: "add" to nominal, "set", or "mul" (scale nominal)
@@ -193,6 +197,7 @@ LIBRARY: dict[str, Effect] = {
                     True,
                     lambda s: (0.05 * s.tau_drive, 3 * s.tau_peak),
                     lambda s: [0.6 * s.tau_drive, 0.9 * s.tau_drive, 1.3 * s.tau_drive, s.tau_peak],
+                    per_joint_starts=True,
                 )
             ],
             [("tau_max", (ds.P_TAUMAX,), "set")],

@@ -1,7 +1,9 @@
 """Fitting effect parameters by gradient descent (Adam) through the differentiable simulator.
 
-Each candidate (effect set, warm-start values) is started from a small grid of initial guesses,
-scored forward only; the best few are refined by Adam on log parameters (linear for a delay), jointly
+Each candidate (effect set, warm-start values) is started from a small grid of initial guesses (one
+grid index for every joint, plus per-joint variants of the best of them for parameters flagged
+`per_joint_starts`, the torque limit: coordinate_starts), scored forward only; the best few are
+refined by Adam on log parameters (linear for a delay), jointly
 with each segment's initial velocities (nuisance parameters), on the mean log segment MSE
 (dataset.Problem.objective). Gradients come from wp.Tape through diffsim's kernels.
 """
@@ -102,6 +104,42 @@ def initial_configs(
     return out
 
 
+def coordinate_starts(
+    effects: tuple[str, ...], base: Config, data: Dataset, scales: list[Scales]
+) -> list[tuple[tuple[str, str, str], Config]]:
+    """Variants of `base` with one joint's value of a `per_joint_starts` parameter moved to each of
+    that joint's grid values, keyed (joint, effect, param): initial_configs uses one grid index for
+    every joint, so a joint whose own limit is far from the shared index starts (and, where the
+    gradient vanishes, stays) off (benchmark tuning seeds 379 and 565: the third joint's torque limit
+    stayed at its non-binding start of 3.6 Nm against the true 1.5 Nm)."""
+    out = []
+    for jn, e, p, s in params_of(effects, data, scales):
+        if not p.per_joint_starts:
+            continue
+        for val in p.grid(s):
+            cfg = copy_config(base)
+            cfg[jn][e][p.name] = float(val)
+            project(cfg, data, scales)
+            out.append(((jn, e, p.name), cfg))
+    return out
+
+
+def _per_joint_best(base: Config, base_obj: float, variants, objs: np.ndarray) -> Config | None:
+    """`base` with each coordinate at its best variant's value where that beat `base` (the coordinates
+    are joints, nearly independent): None when no variant improved."""
+    best: dict[tuple[str, str, str], tuple[float, float]] = {}
+    for (key, cfg), o in zip(variants, objs, strict=True):
+        jn, e, pn = key
+        if np.isfinite(o) and o < base_obj and o < best.get(key, (np.inf, 0.0))[0]:
+            best[key] = (float(o), cfg[jn][e][pn])
+    if not best:
+        return None
+    out = copy_config(base)
+    for (jn, e, pn), (_, val) in best.items():
+        out[jn][e][pn] = val
+    return out
+
+
 def _to_u(p, val: float, s: Scales) -> float:
     return float(np.log(max(val, 1e-300))) if p.log else val / p.scale(s)
 
@@ -133,6 +171,47 @@ def refine(problem: Problem, configs: list[Config], iters: int = 20) -> tuple[np
     return best_sse, x
 
 
+def _add_coordinate_starts(problem: Problem, candidates, scales, starts, sse, obj0):
+    """Per-joint grid starts (coordinate_starts) around each candidate's best start, scored forward,
+    and their per-joint best combined: appended to `starts`; returns the extended (sse, objective)."""
+    data = problem.data
+    variants: list[tuple[int, tuple[str, str, str], Config]] = []
+    for ci, (effects, _) in enumerate(candidates):
+        idx = [k for k, (c, _) in enumerate(starts) if c == ci]
+        if idx:
+            kb = min(idx, key=lambda k: obj0[k])
+            # a variant equal to a start already scored (every one, on a single joint) would only
+            # take a kept start's place from a different one
+            seen = [starts[k][1] for k in idx]
+            for key, cfg in coordinate_starts(effects, starts[kb][1], data, scales):
+                if cfg not in seen:
+                    seen.append(cfg)
+                    variants.append((ci, key, cfg))
+    if not variants:
+        return sse, obj0
+    sse_v, _, _ = problem.evaluate([c for _, _, c in variants])
+    obj_v = problem.objective(sse_v)
+    combined = []
+    for ci in sorted({ci for ci, _, _ in variants}):
+        idx = [k for k, (c, _) in enumerate(starts) if c == ci]
+        kb = min(idx, key=lambda k: obj0[k])
+        mine = [k for k, v in enumerate(variants) if v[0] == ci]
+        cfg = _per_joint_best(starts[kb][1], float(obj0[kb]), [variants[k][1:] for k in mine], obj_v[mine])
+        if (
+            cfg is not None
+            and all(cfg != starts[k][1] for k in idx)
+            and all(cfg != variants[k][2] for k in mine)
+        ):
+            combined.append((ci, cfg))
+    starts += [(ci, cfg) for ci, _, cfg in variants]
+    sse, obj0 = np.concatenate([sse, sse_v]), np.concatenate([obj0, obj_v])
+    if combined:
+        sse_c, _, _ = problem.evaluate([c for _, c in combined])
+        starts += combined
+        sse, obj0 = np.concatenate([sse, sse_c]), np.concatenate([obj0, problem.objective(sse_c)])
+    return sse, obj0
+
+
 def fit(
     problem: Problem,
     candidates: list[tuple[tuple[str, ...], Config]],
@@ -156,6 +235,7 @@ def fit(
         starts += [(ci, cfg) for cfg in cfgs]
     sse, _, _ = problem.evaluate([c for _, c in starts])
     obj0 = problem.objective(sse)
+    sse, obj0 = _add_coordinate_starts(problem, candidates, scales, starts, sse, obj0)
     chosen: list[tuple[int, Config]] = []
     chosen_sse = []
     for ci in range(len(candidates)):
