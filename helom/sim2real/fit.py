@@ -176,32 +176,31 @@ def _add_coordinate_starts(problem: Problem, candidates, scales, starts, sse, ob
     and their per-joint best combined: appended to `starts`; returns the extended (sse, objective)."""
     data = problem.data
     variants: list[tuple[int, tuple[str, str, str], Config]] = []
+    bases: dict[int, tuple[int, list[Config]]] = {}  # candidate: (its best start, every config scored)
     for ci, (effects, _) in enumerate(candidates):
         idx = [k for k, (c, _) in enumerate(starts) if c == ci]
-        if idx:
-            kb = min(idx, key=lambda k: obj0[k])
-            # a variant equal to a start already scored (every one, on a single joint) would only
-            # take a kept start's place from a different one
-            seen = [starts[k][1] for k in idx]
-            for key, cfg in coordinate_starts(effects, starts[kb][1], data, scales):
-                if cfg not in seen:
-                    seen.append(cfg)
-                    variants.append((ci, key, cfg))
+        if not idx:
+            continue
+        kb = min(idx, key=lambda k: obj0[k])
+        # a variant equal to a start already scored (every one, on a single joint) would only take a
+        # kept start's place from a different one
+        seen = [starts[k][1] for k in idx]
+        for key, cfg in coordinate_starts(effects, starts[kb][1], data, scales):
+            if cfg not in seen:
+                seen.append(cfg)
+                variants.append((ci, key, cfg))
+        bases[ci] = (kb, seen)
     if not variants:
         return sse, obj0
     sse_v, _, _ = problem.evaluate([c for _, _, c in variants])
     obj_v = problem.objective(sse_v)
     combined = []
-    for ci in sorted({ci for ci, _, _ in variants}):
-        idx = [k for k, (c, _) in enumerate(starts) if c == ci]
-        kb = min(idx, key=lambda k: obj0[k])
+    for ci, (kb, seen) in bases.items():
         mine = [k for k, v in enumerate(variants) if v[0] == ci]
+        if not mine:
+            continue
         cfg = _per_joint_best(starts[kb][1], float(obj0[kb]), [variants[k][1:] for k in mine], obj_v[mine])
-        if (
-            cfg is not None
-            and all(cfg != starts[k][1] for k in idx)
-            and all(cfg != variants[k][2] for k in mine)
-        ):
+        if cfg is not None and cfg not in seen:
             combined.append((ci, cfg))
     starts += [(ci, cfg) for ci, _, cfg in variants]
     sse, obj0 = np.concatenate([sse, sse_v]), np.concatenate([obj0, obj_v])
