@@ -100,6 +100,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--out", type=Path, default=None, help="JSON results (default: <policy folder>/eval_push.json)"
     )
+    p.add_argument(
+        "--label",
+        default=None,
+        help="name of the --policy planner's rows (default 'HeLoM'; a named variant: 'HeLoM + tilt penalty')",
+    )
     return p.parse_args(argv)
 
 
@@ -140,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             disturb=a.disturb,
             ood=a.ood,
             save=save,
+            label=a.label,
         )
     except (NoIrregularObjects, ValueError) as e:
         sys.exit(f"error: {e}")

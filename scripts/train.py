@@ -38,7 +38,7 @@ from helom.sim.actuator_options import (  # noqa: E402
     check_actuator_model_args,
 )
 from helom.sim.device import DeviceError  # noqa: E402
-from helom.train.presets import PRESETS  # noqa: E402
+from helom.train.presets import ABLATIONS, PRESETS  # noqa: E402
 
 FLAGS = {  # flag dest -> field of the tree it sets
     "device": "device",
@@ -51,8 +51,8 @@ FLAGS = {  # flag dest -> field of the tree it sets
     "controller": "controller",
 }
 SWITCHES = {"no_progress": "runner.progress_bar=false", "snapshots": "snapshots=true"}
-ABLATION_FLAGS = ("no_curriculum", "no_turn_reward", "no_phase_weights", "no_smoothness")
-"""Old flags, aliases of the presets of the same name."""
+ABLATION_FLAGS = ABLATIONS
+"""Old flags (--no-curriculum, ...), aliases of the Table I ablation presets of the same name."""
 
 
 class _Prefixed(argparse.Action):

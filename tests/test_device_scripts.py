@@ -211,7 +211,8 @@ def _stub_device_tree(tmp_path, script):
     """A tree with `script` and stubs for env.sh and runs.sh (runs.sh records the runs it was given)."""
     dev = tmp_path / "scripts/device"
     dev.mkdir(parents=True)
-    (dev / script).write_text((ROOT / "scripts/device" / script).read_text())
+    for name in {script, "eval_planner.sh"}:  # planners.sh ends with eval_planner.sh
+        (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
     (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
     (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
     out = tmp_path / "out"
@@ -289,6 +290,65 @@ def test_planners_sh_continues_a_planner_on_the_controller_it_was_trained_on(tmp
     assert "--controller assets/checkpoints/ctrl_a/export/policy.pt" in (out / "runs_args").read_text()
     r = subprocess.run(cmd, cwd=tmp_path, env={**env, "REPICK": "1"}, capture_output=True, text=True)
     assert "controller for the planners: assets/checkpoints/ctrl_b/export/policy.pt" in r.stdout, r.stdout
+
+
+def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it_by_name(tmp_path):
+    out = _stub_device_tree(tmp_path, "planners.sh")
+    _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)
+    helom = tmp_path / "assets/checkpoints/planner"
+    helom.mkdir(parents=True)
+    (helom / "model_light.pt").write_bytes(b"helom")
+    # the evaluation records its arguments (one line per call)
+    (tmp_path / "scripts/eval_push.py").write_text(
+        "import os, sys\nopen(os.environ['OUT'] + '/eval_args', 'a').write(repr(sys.argv[1:]) + '\\n')\n"
+    )
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs")}
+    env.update(PLANNERS="planner_tilt_penalty")
+    (tmp_path / "runs/planner_tilt_penalty/export").mkdir(parents=True)  # what the stubbed training exports
+    (tmp_path / "runs/planner_tilt_penalty/export/policy.pt").write_bytes(b"p")
+    env.update(EVAL_S="5", EVAL_ROBUST_S="5", EVAL_IRREGULAR_S="5")
+    cmd = ["bash", "scripts/device/planners.sh"]
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    seed = tmp_path / "runs/planner_tilt_penalty/model_light.pt"
+    assert seed.read_bytes() == b"helom" and "starts from HeLoM's" in r.stdout
+    args = (out / "runs_args").read_text().splitlines()
+    assert args[0] == "planner_tilt_penalty"
+    assert "--preset tilt_penalty" in args[1] and "--num-envs 16384" in args[1]
+    calls = (out / "eval_args").read_text().splitlines()
+    assert len(calls) == 3 and all(str(tmp_path / "runs/planner_tilt_penalty/export") in c for c in calls)
+    assert all("'--label', 'HeLoM + tilt penalty'" in c for c in calls)
+    # once it has a checkpoint of its own (a warm machine), HeLoM's is not copied over it; EVAL=0
+    # trains without evaluating (an evaluation-only call follows)
+    seed.write_bytes(b"own")
+    (out / "eval_args").unlink()
+    env["EVAL"] = "0"
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and seed.read_bytes() == b"own" and "starts from" not in r.stdout
+    assert not (out / "eval_args").exists()
+
+
+def test_eval_planner_sh_evaluates_the_committed_run_when_this_machine_has_none(tmp_path):
+    out = _stub_device_tree(tmp_path, "eval_planner.sh")
+    (tmp_path / "scripts/eval_push.py").write_text(
+        "import os, sys\nopen(os.environ['OUT'] + '/eval_args', 'a').write(repr(sys.argv[1:]) + '\\n')\n"
+    )
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "RUN": "planner"}
+    cmd = ["bash", "scripts/device/eval_planner.sh"]
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    calls = (out / "eval_args").read_text().splitlines()
+    assert len(calls) == 3 and all("'--policy', 'assets/checkpoints/planner/export'" in c for c in calls)
+    assert all("'--label', 'HeLoM'" in c and "--controller" not in c for c in calls)
+    assert "--disturb" in calls[1] and "'--ood', 'irregular'" in calls[2]
+    assert (out / "evals.tar.gz").is_file()
+    # a run of this machine wins over the committed one
+    (tmp_path / "runs/planner/export").mkdir(parents=True)
+    (tmp_path / "runs/planner/export/policy.pt").write_bytes(b"p")
+    (out / "eval_args").unlink()
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    calls = (out / "eval_args").read_text().splitlines()
+    assert r.returncode == 0 and all(str(tmp_path / "runs/planner/export") in c for c in calls)
 
 
 def test_land_run_names_the_committed_controller_in_a_planner_sidecar(tmp_path, monkeypatch):

@@ -142,7 +142,9 @@ def end_contact_summary(ep: FirstEpisodes) -> dict | None:
     touched the object in the episode's last 0.5 s (kernels.object_contacts.PARTS), and over those
     that touched it the medians of the highest contact point (m) and of the largest |normal z|; for
     the tilts also `at_onset`, the same over the 0.5 s before the object first tilted 10 deg (a face
-    tilted 40 deg has |normal z| 0.64: the end window mixes the tipping's cause with its effect)."""
+    tilted 40 deg has |normal z| 0.64: the end window mixes the tipping's cause with its effect); for
+    the other outcomes `max_tilt`, how far their objects tilted (`tilt_summary`): whether the tilt
+    failures are the tail of wobbles every push makes, or sudden."""
     from helom.envs.planner import OUTCOME_NAMES
     from kernels.object_contacts import HEIGHT, NORMAL_Z, PARTS
 
@@ -169,7 +171,51 @@ def end_contact_summary(ep: FirstEpisodes) -> dict | None:
             out[name] = stats(ep.end_contact, m)
             if name == "tilt" and ep.onset_contact is not None:
                 out[name]["at_onset"] = stats(ep.onset_contact, m)
+            if name != "tilt" and ep.max_tilt_deg is not None:
+                out[name]["max_tilt"] = tilt_summary(ep.max_tilt_deg[m])
     return out
+
+
+NEAR_MISS = 2.0
+"""`timeout_goal_error`: a time-out within this many times the success band (0.05 m and 5 deg, both
+inside) is a near miss."""
+
+
+def timeout_goal_error(ep: FirstEpisodes) -> dict | None:
+    """Where the time-outs ended (why the planner did not arrive in 25 s): the medians of their final
+    distance (m) and |yaw error| (deg), and the share (%) that ended within NEAR_MISS times the success
+    band (it pushed the object there but did not finish: a precision problem, not one of reach);
+    None without time-outs."""
+    from helom.envs.planner import OUTCOME_TIMEOUT
+    from kernels.planner_termination import PlannerTerminationConfig
+
+    m = ep.outcome == OUTCOME_TIMEOUT
+    if not bool(m.any()):
+        return None
+    band = PlannerTerminationConfig()
+    d, y = ep.final_distance[m], ep.final_yaw_error[m]
+    near = (d < NEAR_MISS * band.success_dist) & (y < NEAR_MISS * band.success_yaw)
+    return {
+        "episodes": int(m.sum()),
+        "final_distance_m_median": round(float(torch.quantile(d.double(), 0.5)), 4),
+        "final_yaw_error_deg_median": round(math.degrees(float(torch.quantile(y.double(), 0.5))), 2),
+        "near_miss_pct": round(100.0 * float(near.double().mean()), 1),
+    }
+
+
+TILT_MARKS_DEG = (5.0, 10.0, 20.0)
+"""`tilt_summary` counts the episodes whose object passed each of these (the reset is at 40)."""
+
+
+def tilt_summary(max_tilt_deg: torch.Tensor) -> dict:
+    """Median and 90th percentile of the episodes' largest object tilt (deg), and the share (%) of
+    episodes whose object passed each of TILT_MARKS_DEG."""
+    x = max_tilt_deg.double()
+    return {
+        "median_deg": round(float(torch.quantile(x, 0.5)), 2),  # the midpoint of an even count
+        "p90_deg": round(float(torch.quantile(x, 0.9)), 2),
+        "over_deg_pct": {f"{d:g}": round(100.0 * float((x > d).double().mean()), 1) for d in TILT_MARKS_DEG},
+    }
 
 
 def _group(ep: FirstEpisodes, mask: torch.Tensor) -> dict:
@@ -303,6 +349,7 @@ def evaluate_episodes(
         "final_yaw_error_deg_median": math.degrees(float(y1.median())),
         "closer_than_start_pct": 100.0 * float((d1 < d0).float().mean()),
     }
+    res["goal_error"]["timeout"] = timeout_goal_error(ep)
     if disturb:
         d = ep.disturbed
         res["disturbed"] = int(d.sum())
@@ -330,10 +377,13 @@ def evaluate(
     disturb: bool = False,
     ood: Sequence[str] = (),
     save: Callable[[dict, bool], None] | None = None,
+    label: str | None = None,
 ) -> dict:
     """Table I over `policies` ({TABLE_I key: policy path}, "helom" required), then the robustness
     tests on HeLoM's planner. Every planner runs with `controller_path`, or when None with the
-    controller it was trained on (its sidecar). `save(results, complete)` runs after every method
+    controller it was trained on (its sidecar). `label` names the "helom" planner's rows (default
+    TABLE_I's "HeLoM"): a named variant evaluated in HeLoM's place keeps its own name in the table
+    and the JSON, beside the paper's HeLoM numbers. `save(results, complete)` runs after every method
     (a run cut short keeps what it measured) and at the end. Returns the results (scripts/eval_push.py's
     JSON)."""
     from helom.envs.planner import trained_controller
@@ -368,6 +418,7 @@ def evaluate(
             "controller": str(paths["helom"]),
             "controllers": {k: str(v) for k, v in paths.items()},
             "policies": {k: str(v) for k, v in policies.items()},
+            "label": label or TABLE_I["helom"][0],
         },
         "table_i": {},
     }
@@ -382,14 +433,16 @@ def evaluate(
     for key, (name, p_sr, p_t) in TABLE_I.items():
         if key not in policies:
             continue
+        name = (label or name) if key == "helom" else name
         res = evaluate_episodes(planners[key], controllers[key], episodes, label=name, **common)
         results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
         save(results, False)
 
     helom, controller = planners["helom"], controllers["helom"]
+    hl = results["config"]["label"]
     if disturb:
         print("Robustness: mid-push disturbance (Fig. 5)")
-        res = evaluate_episodes(helom, controller, episodes, disturb=True, label="HeLoM, disturbed", **common)
+        res = evaluate_episodes(helom, controller, episodes, disturb=True, label=f"{hl}, disturbed", **common)
         results["disturb"] = {**res, "disturbance": DISTURB}
         save(results, False)
     if ood:
@@ -398,7 +451,7 @@ def evaluate(
     for kind in ood:
         if kind != "irregular":
             r = OOD_RANGES[kind]
-            res = evaluate_episodes(helom, controller, episodes, objects=r, label=f"HeLoM, {kind}", **common)
+            res = evaluate_episodes(helom, controller, episodes, objects=r, label=f"{hl}, {kind}", **common)
             results["ood"][kind] = {**res, "ranges": dataclasses.asdict(r)}
             save(results, False)
             continue
@@ -408,7 +461,7 @@ def evaluate(
         for folder, k in zip(folders, per, strict=True):
             if k > 0:
                 parts[folder.name] = evaluate_episodes(
-                    helom, controller, k, irregular=folder, label=f"HeLoM, irregular {folder.name}", **common
+                    helom, controller, k, irregular=folder, label=f"{hl}, irregular {folder.name}", **common
                 )
         total = sum(p["episodes"] for p in parts.values())
         succ = sum(p["success_rate"] * p["episodes"] for p in parts.values()) / max(total, 1)

@@ -17,6 +17,13 @@ def print_method(label: str, res: dict) -> None:
         f"|yaw error| at the end {ge['final_yaw_error_deg_median']:.0f} deg",
         flush=True,
     )
+    to = ge.get("timeout")
+    if to:
+        print(
+            f"  {'':40s} the {to['episodes']} time-outs ended at {to['final_distance_m_median']:.3f} m and "
+            f"{to['final_yaw_error_deg_median']:.1f} deg (medians); {to['near_miss_pct']:.0f} % within twice "
+            "the success band"
+        )
     c = res.get("front_foot_contact")
     if c and c["share_pct"] is not None:
         feet = ", ".join(f"{f} {v:.1f} %" for f, v in zip(c["feet"], c["share_pct"], strict=True))
@@ -31,6 +38,13 @@ def print_method(label: str, res: dict) -> None:
             h, nz = e["max_height_m_median"], e["max_normal_z_median"]
             high = "" if h is None else f"; highest contact {h:.2f} m, |normal z| {nz:.2f} (medians)"
             print(f"  {'':40s} {when} of the {e['episodes']} {name} episodes: {parts}{high}")
+    t = (ends.get("success") or {}).get("max_tilt")
+    if t:
+        over = ", ".join(f"> {d} deg in {v:.1f} %" for d, v in t["over_deg_pct"].items())
+        print(
+            f"  {'':40s} largest object tilt of the successes: median {t['median_deg']:.1f} deg, "
+            f"90th percentile {t['p90_deg']:.1f} deg; {over}"
+        )
 
 
 def print_table(results: dict) -> None:
@@ -41,7 +55,8 @@ def print_table(results: dict) -> None:
             f"{row['method']:40s} {row['success_rate']:11.1f} {row['paper_success_rate']:6.1f} "
             f"{_time(row['avg_time_s']):>13s} {row['paper_avg_time_s']:6.2f}"
         )
+    hl = results["config"].get("label", "HeLoM")
     if "disturb" in results:
-        print(f"{'HeLoM, disturbed mid-push':40s} {results['disturb']['success_rate']:11.1f}")
+        print(f"{hl + ', disturbed mid-push':40s} {results['disturb']['success_rate']:11.1f}")
     for kind, row in results.get("ood", {}).items():
-        print(f"{'HeLoM, OOD ' + kind:40s} {row['success_rate']:11.1f}")
+        print(f"{hl + ', OOD ' + kind:40s} {row['success_rate']:11.1f}")

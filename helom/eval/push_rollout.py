@@ -91,6 +91,10 @@ class Rollout:
     """(n, len(PARTS) + 2): the same over the END_WINDOW_S before the object first tilted past
     TILT_ONSET_DEG in the first episode (what started the tipping, before a tilted face biases the
     normals); the end window where it passed 40 in one step; zeros where it never tilted."""
+    max_tilt_deg: torch.Tensor | None = None
+    """(n,): the object's largest tilt from upright (deg) in each world's first episode, over the states
+    after its steps before the one that ended it (a tilt episode's object passed the 40 deg reset on
+    that last step, so read >= 40 for those): how close the others came to tipping."""
 
     @property
     def steps(self) -> int:
@@ -200,6 +204,7 @@ def rollout(
         b["end_contact"] = torch.zeros_like(parts_t)
         b["onset_contact"] = torch.zeros_like(parts_t)
         onset_seen = torch.zeros(n, dtype=torch.bool, device=dev)
+        max_cos = torch.ones(n, device=dev)  # cos of the largest tilt so far (the smallest cosine)
         cos_onset = math.cos(math.radians(TILT_ONSET_DEG))
         oq = env.object_qposadr + 3  # the object's (w, x, y, z)
         finished = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -238,6 +243,8 @@ def rollout(
             )
             b["onset_contact"] = torch.where(onset[:, None], recent, b["onset_contact"])
             onset_seen |= onset
+            # after a done step qpos is the next episode's start: only the steps before it count
+            max_cos = torch.where(in_first & ~done, torch.minimum(max_cos, cos_tilt), max_cos)
             in_first &= ~done
             b["outcome"][i] = env.last_outcome_t
             b["end_time"][i] = env.last_time_t
@@ -257,6 +264,7 @@ def rollout(
                 break
         for k in ("done", "outcome", "end_time", "reached", "disturbed", "distance", "yaw_error"):
             b[k] = b[k][:run]
+        b["max_tilt_deg"] = torch.rad2deg(torch.arccos(max_cos.clamp(-1.0, 1.0)))
         if record_states:
             b["qpos"], b["contact"] = b["qpos"][: run + 1], b["contact"][: run + 1]
             if b["pre_disturb_qpos"] is not None:
@@ -296,6 +304,8 @@ class FirstEpisodes:
     |normal z|)."""
     onset_contact: torch.Tensor | None = None
     """(n, len(PARTS) + 2): Rollout.onset_contact (the same before the object first tilted 10 deg)."""
+    max_tilt_deg: torch.Tensor | None = None
+    """(n,): Rollout.max_tilt_deg (the object's largest tilt before the episode's last step)."""
 
 
 def first_episodes(r: Rollout) -> FirstEpisodes:
@@ -321,6 +331,7 @@ def first_episodes(r: Rollout) -> FirstEpisodes:
         foot_contact_share=r.foot_contact_steps / torch.where(ended, first + 1, r.steps)[:, None],
         end_contact=r.end_contact,
         onset_contact=r.onset_contact,
+        max_tilt_deg=r.max_tilt_deg,
     )
 
 

@@ -19,6 +19,18 @@ if TYPE_CHECKING:
     from helom.train.config import TrainConfig
 
 
+TILT_PENALTY_WEIGHT = -300.0
+"""The `tilt_penalty` variant's r_obj_tilt weight (x dt; the table's is -10). Our choice, from the
+it-2430 planner's evaluations (assets/checkpoints/planner/README.md): the table's weight costs -0.006
+per step at a 10 deg tilt against a mean step reward of 0.21, so the 40 deg tilt reset is the only
+signal, and it reaches the strike that started a tipping weakly (GAE's horizon, gamma 0.99 and lambda
+0.95, is ~0.35 s; a tipping takes ~0.5 s). The tipping is the tail of wobbles most pushes make (128
+CPU episodes: the successes' objects peaked at a median 4.9 deg, 10.7 % of them past 10 deg), so a
+dense penalty has signal in every episode: at this weight a 10 deg tilt costs 0.18 per step (about a
+step's reward), the median peak 0.044, a 2 deg tilt 0.007; a wobble of 0.4 s around 10 deg costs
+~2 of an episode's return of ~260."""
+
+
 @dataclass(frozen=True)
 class Preset:
     """One named set of assignments."""
@@ -60,9 +72,19 @@ PRESETS: dict[str, Preset] = {
             ("runner.l2c2.enabled=false",),
             "Table I 'w/o smoothness': no L2C2 loss L_smooth",
         ),
+        Preset(
+            "tilt_penalty",
+            "planner",
+            (f"env.rewards.w_obj_tilt={TILT_PENALTY_WEIGHT}",),
+            "a named variant, not the paper's method (issue 14): r_obj_tilt weighted "
+            f"{TILT_PENALTY_WEIGHT:g} dt instead of the table's -10 dt",
+        ),
     )
 }
 """Every preset, in the order their names join runner.experiment_name."""
+
+ABLATIONS: tuple[str, ...] = ("no_curriculum", "no_turn_reward", "no_phase_weights", "no_smoothness")
+"""The presets that are the paper's Table I ablations (the others are our named variants)."""
 
 
 def presets_for(stage: str) -> list[str]:

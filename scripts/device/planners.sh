@@ -6,6 +6,10 @@
 # the hybrid and network-only controllers continued from the picked controller (issue 4, part 6).
 #   MINUTES=6.5 bash scripts/device/planners.sh
 #   PLANNERS="planner planner_no_curriculum" MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
+#   PLANNERS=planner_tilt_penalty MINUTES=8 bash scripts/device/planners.sh   # the named variant (issue 14),
+#     fine-tuned from HeLoM's committed checkpoint, evaluated under its own name
+#   MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh   # train only; then, on the warm machine:
+#   RUN=planner EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=200 bash scripts/device/eval_planner.sh
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 R=${RUNS_ROOT:-/tmp/runs}  # runs.sh's too
@@ -59,8 +63,17 @@ for k in "${planners[@]}"; do
     planner_no_turn_reward) runs+=("$k" "$common --no-turn-reward") ;;
     planner_no_phase_weights) runs+=("$k" "$common --no-phase-weights") ;;
     planner_no_smoothness) runs+=("$k" "$common --no-smoothness") ;;
-    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness)"; exit 2 ;;
+    # a named variant beside HeLoM (issue 14): fine-tuned from HeLoM's committed checkpoint (below)
+    planner_tilt_penalty) runs+=("$k" "$common --preset tilt_penalty") ;;
+    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty)"; exit 2 ;;
   esac
+  # A variant with no checkpoint of its own (on this machine or committed) starts from HeLoM's: it
+  # continues HeLoM's run with its change, so its ledger starts at HeLoM's iteration.
+  if [ "$k" = planner_tilt_penalty ] && [ -z "$(ls "$R/$k"/model_*.pt 2>/dev/null)" ] \
+    && [ ! -f "assets/checkpoints/$k/model_light.pt" ]; then
+    mkdir -p "$R/$k" && cp assets/checkpoints/planner/model_light.pt "$R/$k/model_light.pt" \
+      && echo "$k: starts from HeLoM's assets/checkpoints/planner/model_light.pt"
+  fi
 done
 if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then
   # The paper's refinement: continue the picked PD-trained controller with the actuator network on the
@@ -82,19 +95,7 @@ if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then
   fi
 fi
 bash scripts/device/runs.sh "${runs[@]}"
-abl=""
-for k in no_curriculum no_turn_reward no_phase_weights no_smoothness; do
-  [ -f "$R/planner_$k/export/policy.pt" ] && abl="$abl $k=$R/planner_$k/export"
-done
-ev=(python scripts/eval_push.py --policy "$R/planner/export" --controller "$C" --episodes "${EPISODES:-1000}" --device "${DEVICE:-cuda}")
-E=/tmp/evals; rm -rf $E; mkdir -p $E
-pack() { tar -czf "$OUT/evals.tar.gz" -C /tmp evals; }  # after each step: a cut-short call keeps the rest
-# shellcheck disable=SC2086
-timeout "${EVAL_S:-100}" "${ev[@]}" --ablation-dirs $abl --out $E/eval_push.json 2>&1 | tee $E/eval_push.log | grep -v "^\s*$" | tail -12
-pack
-timeout "${EVAL_ROBUST_S:-60}" "${ev[@]}" --disturb --ood heavy large --out $E/eval_push_robust.json 2>&1 | tee $E/eval_push_robust.log | tail -8
-pack
-timeout "${EVAL_IRREGULAR_S:-40}" "${ev[@]}" --ood irregular --out $E/eval_push_irregular.json 2>&1 | tee $E/eval_push_irregular.log | tail -4
-pack
-save_warp_cache
+# Table I and robustness of the first run of PLANNERS (HeLoM's by default; a variant under its own name).
+# EVAL=0 leaves them to a later evaluation-only call (eval_planner.sh), so this call trains longer.
+if [ "${EVAL:-1}" = 0 ]; then save_warp_cache; else RUN=${planners[0]} CONTROLLER=$C bash scripts/device/eval_planner.sh; fi
 ls -la "$OUT"

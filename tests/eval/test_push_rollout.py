@@ -120,6 +120,15 @@ def test_table_episodes_success_and_time_match_the_record(policies, host_copies)
         last = r.contact[max(1, int(first_end[w]) + 2 - 25) : int(first_end[w]) + 2, w]
         assert bool(last.any()) <= bool(r.end_contact[w, PARTS.index("foot")] > 0)
         assert bool((r.end_contact[w, : len(PARTS)] > 0).any()) == bool(r.end_contact[w, HEIGHT] > 0)
+    # the largest tilt: over the recorded states after the first episode's steps before its last one
+    # (row i + 1 is the state after step i; the last step's state is the next episode's start)
+    oq = env.object_qposadr + 3
+    for w in range(2):
+        q = r.qpos[1 : int(first_end[w]) + 1, w]
+        cos = torch.cat([torch.ones(1), 1.0 - 2.0 * (q[:, oq + 1] ** 2 + q[:, oq + 2] ** 2)])
+        expected = torch.rad2deg(torch.arccos(cos.min().clamp(-1.0, 1.0)))
+        assert ep.max_tilt_deg[w].item() == pytest.approx(expected.item(), abs=1e-4)
+    assert ep.max_tilt_deg[0].item() == 0.0 and ep.max_tilt_deg[1].item() > 0.0  # ended on step 0 / ran
 
 
 def test_traces_hold_after_success_and_match_the_distances(policies, host_copies):
@@ -201,7 +210,7 @@ def test_end_contact_summary_per_outcome_and_at_the_tilt_onset():
         time=z, disturbed=z.bool(), start_distance=z, final_distance=z, final_yaw_error=z,
         start_yaw_error=z, object_type=z.int(), object_params=torch.zeros((n, 18)),
         object_size=torch.zeros((n, 3)), foot_contact_share=torch.zeros((n, 2)),
-        end_contact=end, onset_contact=onset,
+        end_contact=end, onset_contact=onset, max_tilt_deg=torch.tensor([3.0, 12.0, 41.0, 45.0]),
     )  # fmt: skip
     out = end_contact_summary(ep)
     assert set(out) == {"success", "tilt"} and out["success"]["touching_pct"]["femur"] == 100.0
@@ -212,6 +221,10 @@ def test_end_contact_summary_per_outcome_and_at_the_tilt_onset():
     at = out["tilt"]["at_onset"]  # medians over the tilt episodes that touched the object then
     assert at["touching_pct"]["tibia"] == 50.0 and at["no_contact_pct"] == 50.0
     assert at["max_height_m_median"] == pytest.approx(0.1) and at["max_normal_z_median"] == pytest.approx(0.3)
+    # how far the successes' objects tilted (3 and 12 deg); not for the tilts (>= 40 by definition)
+    t = out["success"]["max_tilt"]
+    assert t["median_deg"] == pytest.approx(7.5) and t["over_deg_pct"] == {"5": 50.0, "10": 50.0, "20": 0.0}
+    assert t["p90_deg"] == pytest.approx(11.1) and "max_tilt" not in out["tilt"]
 
 
 def test_evaluate_names_a_planner_whose_controller_is_not_here(tmp_path):
@@ -228,3 +241,44 @@ def test_evaluate_names_a_planner_whose_controller_is_not_here(tmp_path):
     (tmp_path / "policy.json").write_text(json.dumps(info))
     with pytest.raises(ValueError, match=r"policy.pt: its sidecar names no controller that is here"):
         evaluate({"helom": tmp_path / "policy.pt"}, None, episodes=1, device="cpu")
+
+
+def test_evaluate_names_a_variant_in_helom_place_by_its_label(tmp_path, capsys):
+    # A named variant evaluated through --policy keeps its name in Table I, the robustness rows and the
+    # JSON, beside the paper's HeLoM numbers.
+    from helom.eval.push import evaluate
+
+    res = evaluate(
+        {"helom": PLANNER}, CONTROLLER, episodes=2, device="cpu", episode_seconds=0.1, label="HeLoM + tilt"
+    )
+    row = res["table_i"]["helom"]
+    assert row["method"] == "HeLoM + tilt" and row["paper_success_rate"] == 95.6
+    assert res["config"]["label"] == "HeLoM + tilt" and row["episodes"] == 2
+    out = capsys.readouterr().out
+    assert "  HeLoM + tilt " in out and "\nHeLoM + tilt " in out  # the method line and the table row
+    default = evaluate({"helom": PLANNER}, CONTROLLER, episodes=1, device="cpu", episode_seconds=0.1)
+    assert default["table_i"]["helom"]["method"] == default["config"]["label"] == "HeLoM"
+
+
+def test_timeout_goal_error_tells_near_misses_from_far_ones():
+    from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
+    from helom.eval.push import timeout_goal_error
+    from helom.eval.push_rollout import FirstEpisodes
+
+    n = 4
+    z = torch.zeros(n)
+    ep = FirstEpisodes(
+        outcome=torch.tensor([OUTCOME_SUCCESS] + [OUTCOME_TIMEOUT] * 3, dtype=torch.int32),
+        time=z, disturbed=z.bool(), start_distance=z + 1.0,
+        final_distance=torch.tensor([0.01, 0.08, 0.5, 0.09]),
+        final_yaw_error=torch.tensor([0.0, math.radians(6.0), math.radians(2.0), math.radians(12.0)]),
+        start_yaw_error=z, object_type=z.int(), object_params=torch.zeros((n, 18)),
+        object_size=torch.zeros((n, 3)), foot_contact_share=torch.zeros((n, 2)),
+    )  # fmt: skip
+    out = timeout_goal_error(ep)
+    # only the time-outs: 0.08 m / 6 deg is within twice the band, 0.5 m and 12 deg are not
+    assert out["episodes"] == 3 and out["near_miss_pct"] == pytest.approx(33.3)
+    assert out["final_distance_m_median"] == pytest.approx(0.09)
+    assert out["final_yaw_error_deg_median"] == pytest.approx(6.0)
+    ep.outcome[:] = OUTCOME_SUCCESS
+    assert timeout_goal_error(ep) is None

@@ -13,7 +13,7 @@ from helom.envs.planner import REWARD_GROUPS, trained_friction_combine
 from helom.envs.planner_train import load_frozen_policy
 from helom.train.build import build_planner
 from helom.train.config import train_config
-from helom.train.presets import PRESETS
+from helom.train.presets import ABLATIONS
 from kernels.planner_rewards import PLANNER_REWARD_TERMS
 
 CONTROLLER = Path(__file__).resolve().parents[2] / "assets" / "checkpoints" / "controller" / "policy.pt"
@@ -50,7 +50,7 @@ def test_build_planner_trains_and_exports(tmp_path):
 
 
 def test_build_planner_ablation_presets():
-    cfg = train_config("planner", list(PRESETS), SMALL).resolved()
+    cfg = train_config("planner", list(ABLATIONS), SMALL).resolved()
     runner, env = build_planner(cfg, None)
     assert runner.cfg.experiment_name == "planner_no_curriculum_no_turn_reward_no_phase_weights_no_smoothness"
     assert not runner.cfg.l2c2.enabled

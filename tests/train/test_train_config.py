@@ -3,6 +3,7 @@ and scripts/train.py's flags mapped onto it (no env is built here)."""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from helom.train.config import (
     set_fields,
     train_config,
 )
-from helom.train.presets import PRESETS
+from helom.train.presets import ABLATIONS, PRESETS, TILT_PENALTY_WEIGHT
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -88,6 +89,13 @@ def test_presets_set_their_fields_and_name_the_run():
     assert cfg.env.rewards.use_turn_reward and cfg.env.rewards.use_phase_weights  # others untouched
     every = train_config("planner", list(PRESETS))
     assert not every.env.rewards.use_turn_reward and not every.env.rewards.use_phase_weights
+    assert set(ABLATIONS) < set(PRESETS)
+    # the named variant changes its one weight and nothing else of the tree
+    tilt = train_config("planner", ["tilt_penalty"])
+    assert tilt.env.rewards.w_obj_tilt == TILT_PENALTY_WEIGHT != plain.env.rewards.w_obj_tilt == -10.0
+    assert tilt.runner.experiment_name == "planner_tilt_penalty"
+    back = dataclasses.replace(tilt.env.rewards, w_obj_tilt=-10.0)
+    assert back == plain.env.rewards and tilt.runner.ppo == plain.runner.ppo
     # a later --set wins over a preset
     again = train_config("planner", ["no_smoothness"], ["runner.l2c2.enabled=true"])
     assert again.runner.l2c2.enabled and again.presets == ["no_smoothness"]
