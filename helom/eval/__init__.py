@@ -6,6 +6,7 @@ pass), `deployed` (the same rows through `helom.deploy` in plain MuJoCo), `repor
 back end, the printed table, the error-vs-command figure).
 
 Planner pushing (paper Table I, Figs. 3-5, issue 14): `push_scenarios` (scripted worlds), `push_rollout`
-(the one rollout loop, recorded on the device; Table I's first episodes and the figures' traces),
-`push` (Table I, the disturbance test, out-of-distribution objects), `push_report` (console output).
+(the one rollout loop, recorded on the device; the figures' traces), `push_episodes` (Table I's first
+episodes of a rollout), `push` (Table I, the disturbance test, out-of-distribution objects, their
+summaries), `push_report` (console output).
 """

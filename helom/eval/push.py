@@ -6,7 +6,7 @@ full curriculum range (no curriculum), Table IV randomization of the robot. An e
 the object is within 0.05 m and 5 deg of the target before 25 s; the average completion time is over
 the successful episodes. Every method sees the same episodes (same seed, same world layout): the
 episodes run in batches of `num_envs` worlds, each batch a fresh reset of the same env, and only each
-world's first episode counts (`push_rollout.first_episodes`).
+world's first episode counts (`push_episodes.first_episodes`).
 
 Robustness (HeLoM policy only): `DISTURB` (the object is pushed sideways, perpendicular to its path
 to the target, by U(0.2, 0.4) m and turned by +-U(20, 45) deg once, when it has covered 40 % of its
@@ -29,8 +29,9 @@ from pathlib import Path
 import torch
 
 from helom import ASSETS
+from helom.eval.push_episodes import FirstEpisodes, first_episodes
 from helom.eval.push_report import print_method, print_table
-from helom.eval.push_rollout import FirstEpisodes, first_episodes, rollout
+from helom.eval.push_rollout import rollout
 from helom.objects import ObjectRanges
 
 TABLE_I = {  # key: (row name, paper success rate %, paper average time s)
