@@ -24,7 +24,8 @@ TILT_PENALTY_WEIGHT = -300.0
 it-2430 planner's evaluations (assets/checkpoints/planner/README.md): the table's weight costs -0.006
 per step at a 10 deg tilt against a mean step reward of 0.21, so the 40 deg tilt reset is the only
 signal, and it reaches the strike that started a tipping weakly (GAE's horizon, gamma 0.99 and lambda
-0.95, is ~0.35 s; a tipping takes ~0.5 s). The tipping is the tail of wobbles most pushes make (128
+0.95, is ~0.34 s; Fig. 4's 6 kg cylinder, replayed on the CPU, took 0.66 s from its first 5 deg to the
+reset, through a 19 deg wobble that came back). The tipping is the tail of wobbles most pushes make (128
 CPU episodes: the successes' objects peaked at a median 4.9 deg, 10.7 % of them past 10 deg), so a
 dense penalty has signal in every episode: at this weight a 10 deg tilt costs 0.18 per step (about a
 step's reward), the median peak 0.044, a 2 deg tilt 0.007; a wobble of 0.4 s around 10 deg costs
