@@ -150,7 +150,8 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
     once it has one (warm run, carried or committed), the parent is not copied again."""
     dev = tmp_path / "scripts/device"
     dev.mkdir(parents=True)
-    (dev / "controllers.sh").write_text((ROOT / "scripts/device/controllers.sh").read_text())
+    for name in ("controllers.sh", "seed_parent.sh"):
+        (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
     (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
     (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')  # records what would train
     parent = tmp_path / "assets/checkpoints/ctrl_axes"
@@ -211,7 +212,7 @@ def _stub_device_tree(tmp_path, script):
     """A tree with `script` and stubs for env.sh and runs.sh (runs.sh records the runs it was given)."""
     dev = tmp_path / "scripts/device"
     dev.mkdir(parents=True)
-    for name in {script, "eval_planner.sh"}:  # planners.sh ends with eval_planner.sh
+    for name in {script, "eval_planner.sh", "seed_parent.sh"}:  # what planners.sh runs and sources
         (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
     (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
     (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
@@ -310,8 +311,9 @@ def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it
     cmd = ["bash", "scripts/device/planners.sh"]
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
-    seed = tmp_path / "runs/planner_tilt_penalty/model_light.pt"
-    assert seed.read_bytes() == b"helom" and "starts from HeLoM's" in r.stdout
+    seed = tmp_path / ".device/resume/planner_tilt_penalty/model_light.pt"  # where runs.sh looks first
+    assert seed.read_bytes() == b"helom"
+    assert "planner_tilt_penalty: starts from assets/checkpoints/planner/model_light.pt" in r.stdout
     args = (out / "runs_args").read_text().splitlines()
     assert args[0] == "planner_tilt_penalty"
     assert "--preset tilt_penalty" in args[1] and "--num-envs 16384" in args[1]
@@ -320,12 +322,20 @@ def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it
     assert all("'--label', 'HeLoM + tilt penalty'" in c for c in calls)
     # once it has a checkpoint of its own (a warm machine), HeLoM's is not copied over it; EVAL=0
     # trains without evaluating (an evaluation-only call follows)
-    seed.write_bytes(b"own")
+    seed.unlink()
+    (tmp_path / "runs/planner_tilt_penalty/model_2500.pt").write_bytes(b"own")
     (out / "eval_args").unlink()
     env["EVAL"] = "0"
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
-    assert r.returncode == 0 and seed.read_bytes() == b"own" and "starts from" not in r.stdout
+    assert r.returncode == 0 and not seed.exists() and "starts from" not in r.stdout
     assert not (out / "eval_args").exists()
+    # neither its own checkpoint nor HeLoM's: an error naming both, nothing trained from scratch
+    (tmp_path / "runs/planner_tilt_penalty/model_2500.pt").unlink()
+    (helom / "model_light.pt").unlink()
+    (out / "runs_args").unlink()
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "PLANNERS: planner_tilt_penalty fine-tunes planner" in r.stdout
+    assert not (out / "runs_args").exists()
 
 
 def test_eval_planner_sh_evaluates_the_committed_run_when_this_machine_has_none(tmp_path):

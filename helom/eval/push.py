@@ -182,18 +182,16 @@ NEAR_MISS = 2.0
 inside) is a near miss."""
 
 
-def timeout_goal_error(ep: FirstEpisodes) -> dict | None:
+def timeout_goal_error(ep: FirstEpisodes, band) -> dict | None:
     """Where the time-outs ended (why the planner did not arrive in 25 s): the medians of their final
     distance (m) and |yaw error| (deg), and the share (%) that ended within NEAR_MISS times the success
-    band (it pushed the object there but did not finish: a precision problem, not one of reach);
-    None without time-outs."""
+    band (`band`: the env's PlannerTerminationConfig; it pushed the object there but did not finish: a
+    precision problem, not one of reach); None without time-outs."""
     from helom.envs.planner import OUTCOME_TIMEOUT
-    from kernels.planner_termination import PlannerTerminationConfig
 
     m = ep.outcome == OUTCOME_TIMEOUT
     if not bool(m.any()):
         return None
-    band = PlannerTerminationConfig()
     d, y = ep.final_distance[m], ep.final_yaw_error[m]
     near = (d < NEAR_MISS * band.success_dist) & (y < NEAR_MISS * band.success_yaw)
     return {
@@ -350,7 +348,7 @@ def evaluate_episodes(
         "final_yaw_error_deg_median": math.degrees(float(y1.median())),
         "closer_than_start_pct": 100.0 * float((d1 < d0).float().mean()),
     }
-    res["goal_error"]["timeout"] = timeout_goal_error(ep)
+    res["goal_error"]["timeout"] = timeout_goal_error(ep, env.cfg.termination)
     if disturb:
         d = ep.disturbed
         res["disturbed"] = int(d.sum())

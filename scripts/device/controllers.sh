@@ -13,6 +13,7 @@
 # command held 5 s (the Planner changes commands every step; 10 s held left few transitions).
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
+source scripts/device/seed_parent.sh  # seed_from_parent: a fine-tune starts from its parent
 COMMON="--num-envs ${NUM_ENVS:-4096} --iterations 100000 --seed ${SEED:-1} --snapshots"
 COMMON+=" --env commands.vy_range=[-0.45,0.45] --env commands.single_axis_prob=0.3"
 COMMON+=" --env commands.stand_prob=0.1 --env commands.resample_steps=250"
@@ -37,19 +38,8 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     ctrl_axes_tight_p2) runs+=(ctrl_axes_tight_p2 "$TIGHT --env rewards.sigma_p=0.002") parent=ctrl_axes_tight_p ;;
     *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2)"; exit 2 ;;
   esac
-  # A fine-tune with no checkpoint of its own yet (none warm, carried or committed) starts from its
-  # parent's newest: this machine's run, else the committed light checkpoint; runs.sh continues it
-  # from the parent's iteration. No parent checkpoint: stop (it would train from scratch).
-  seed=${RESUME_ROOT:-.device/resume}/$v
-  if [ -n "$parent" ] && ! ls "${RUNS_ROOT:-/tmp/runs}/$v"/model_*.pt >/dev/null 2>&1 \
-    && [ ! -f "$seed/model_light.pt" ] && [ ! -f "${LANDED_ROOT:-assets/checkpoints}/$v/model_light.pt" ]; then
-    src=$(ls -t "${RUNS_ROOT:-/tmp/runs}/$parent"/model_*.pt 2>/dev/null | head -1)
-    [ -n "$src" ] || src=${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt
-    if [ ! -f "$src" ]; then
-      echo "VARIANTS: $v fine-tunes $parent, which has no checkpoint here or committed: train $parent first"; exit 2
-    fi
-    mkdir -p "$seed" && cp "$src" "$seed/model_light.pt" && echo "$v: starts from $src"
-  fi
+  # a fine-tune with no checkpoint of its own yet starts from its parent's newest (seed_parent.sh)
+  [ -n "$parent" ] && seed_from_parent "$v" "$parent" VARIANTS
 done
 SNAP_EVERY=${SNAP_EVERY:-250} bash scripts/device/runs.sh "${runs[@]}"
 # Evaluations go into one archive ($OUT/controller_evals.tar.gz): the device tool returns at most 8 files.

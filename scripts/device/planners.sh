@@ -7,11 +7,12 @@
 #   MINUTES=6.5 bash scripts/device/planners.sh
 #   PLANNERS="planner planner_no_curriculum" MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
 #   PLANNERS=planner_tilt_penalty MINUTES=8 bash scripts/device/planners.sh   # the named variant (issue 14),
-#     fine-tuned from HeLoM's committed checkpoint, evaluated under its own name
+#     fine-tuned from HeLoM's newest checkpoint (seed_parent.sh), evaluated under its own name
 #   MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh   # train only; then, on the warm machine:
 #   RUN=planner EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=200 bash scripts/device/eval_planner.sh
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
+source scripts/device/seed_parent.sh  # seed_from_parent: a variant starts from HeLoM's run
 R=${RUNS_ROOT:-/tmp/runs}  # runs.sh's too
 export R
 # The controller: CONTROLLER if given, else the one whose worst Table II row (the paper's seven and the
@@ -63,17 +64,10 @@ for k in "${planners[@]}"; do
     planner_no_turn_reward) runs+=("$k" "$common --no-turn-reward") ;;
     planner_no_phase_weights) runs+=("$k" "$common --no-phase-weights") ;;
     planner_no_smoothness) runs+=("$k" "$common --no-smoothness") ;;
-    # a named variant beside HeLoM (issue 14): fine-tuned from HeLoM's committed checkpoint (below)
-    planner_tilt_penalty) runs+=("$k" "$common --preset tilt_penalty") ;;
+    # a named variant beside HeLoM (issue 14), fine-tuned from HeLoM's run (its newest checkpoint)
+    planner_tilt_penalty) runs+=("$k" "$common --preset tilt_penalty"); seed_from_parent "$k" planner PLANNERS ;;
     *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty)"; exit 2 ;;
   esac
-  # A variant with no checkpoint of its own (on this machine or committed) starts from HeLoM's: it
-  # continues HeLoM's run with its change, so its ledger starts at HeLoM's iteration.
-  if [ "$k" = planner_tilt_penalty ] && [ -z "$(ls "$R/$k"/model_*.pt 2>/dev/null)" ] \
-    && [ ! -f "assets/checkpoints/$k/model_light.pt" ]; then
-    mkdir -p "$R/$k" && cp assets/checkpoints/planner/model_light.pt "$R/$k/model_light.pt" \
-      && echo "$k: starts from HeLoM's assets/checkpoints/planner/model_light.pt"
-  fi
 done
 if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then
   # The paper's refinement: continue the picked PD-trained controller with the actuator network on the

@@ -265,7 +265,9 @@ def test_timeout_goal_error_tells_near_misses_from_far_ones():
     from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
     from helom.eval.push import timeout_goal_error
     from helom.eval.push_episodes import FirstEpisodes
+    from kernels.planner_termination import PlannerTerminationConfig
 
+    band = PlannerTerminationConfig()  # 0.05 m, 5 deg
     n = 4
     z = torch.zeros(n)
     ep = FirstEpisodes(
@@ -276,10 +278,10 @@ def test_timeout_goal_error_tells_near_misses_from_far_ones():
         start_yaw_error=z, object_type=z.int(), object_params=torch.zeros((n, 18)),
         object_size=torch.zeros((n, 3)), foot_contact_share=torch.zeros((n, 2)),
     )  # fmt: skip
-    out = timeout_goal_error(ep)
+    out = timeout_goal_error(ep, band)
     # only the time-outs: 0.08 m / 6 deg is within twice the band, 0.5 m and 12 deg are not
     assert out["episodes"] == 3 and out["near_miss_pct"] == pytest.approx(33.3)
     assert out["final_distance_m_median"] == pytest.approx(0.09)
     assert out["final_yaw_error_deg_median"] == pytest.approx(6.0)
     ep.outcome[:] = OUTCOME_SUCCESS
-    assert timeout_goal_error(ep) is None
+    assert timeout_goal_error(ep, band) is None

@@ -1,0 +1,19 @@
+# Sourced by controllers.sh and planners.sh (GPU machine): a fine-tune or named variant that has no
+# checkpoint of its own yet (none on this machine, carried in .device/resume or committed) starts from
+# its parent's newest: this machine's run of the parent, else the parent's committed light checkpoint,
+# copied to where runs.sh looks first for a carried one (RESUME_ROOT/NAME/model_light.pt); runs.sh then
+# continues it from the parent's iteration. No parent checkpoint: stop (it would train from scratch).
+#   seed_from_parent NAME PARENT WHAT     (WHAT names the list in the error, e.g. VARIANTS)
+seed_from_parent() {
+  local v=$1 parent=$2 what=$3 seed src
+  seed=${RESUME_ROOT:-.device/resume}/$v
+  if ! ls "${RUNS_ROOT:-/tmp/runs}/$v"/model_*.pt >/dev/null 2>&1 \
+    && [ ! -f "$seed/model_light.pt" ] && [ ! -f "${LANDED_ROOT:-assets/checkpoints}/$v/model_light.pt" ]; then
+    src=$(ls -t "${RUNS_ROOT:-/tmp/runs}/$parent"/model_*.pt 2>/dev/null | head -1)
+    [ -n "$src" ] || src=${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt
+    if [ ! -f "$src" ]; then
+      echo "$what: $v fine-tunes $parent, which has no checkpoint here or committed: train $parent first"; exit 2
+    fi
+    mkdir -p "$seed" && cp "$src" "$seed/model_light.pt" && echo "$v: starts from $src"
+  fi
+}
