@@ -38,6 +38,7 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
     assert {"ctl/model_light.pt", "ctl/model.json", "ctl/export/policy.pt", "ctl/export/policy.json"} <= names
     light = torch.load(tmp_path / "x/ctl/model_light.pt", weights_only=False)
     assert light["iteration"] == 2 and light["env"] is None  # light: no per-world simulator state
+    assert light["metrics"]["values"].shape[0] == 2  # every iteration's metrics, packed into tensors
     with tarfile.open(out / "ctl_snapshots.tar.gz") as t:
         snaps = {n for n in t.getnames() if n.endswith("policy.pt")}
     assert snaps == {"snapshots/it_2/policy.pt"}  # SNAP_EVERY=2 keeps it_2, drops it_1
@@ -114,6 +115,17 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
     assert f"ctl: continues {dest / 'model_light.pt'}" in r.stdout
     assert (tmp_path / "runs3/ctl/model_7.pt").is_file()
     assert not (dest / "export/policy.onnx").exists()  # runs in progress land without their ONNX twin
+    # the packed metrics came back as the runner's list: iterations 1-6 from the light copy, then 7
+    resumed = torch.load(tmp_path / "runs3/ctl/model_7.pt", weights_only=False)["metrics"]
+    assert [m["iteration"] for m in resumed] == [float(i) for i in range(1, 8)]
+
+    # Its light checkpoint moved to git history (a finished run): a bare machine stops instead of
+    # training it again from scratch, and names where to restore it from.
+    (dest / "model_light.pt").unlink()
+    env4 = {**env3, "RUNS_ROOT": str(tmp_path / "runs4")}
+    r = subprocess.run(cmd, cwd=ROOT, env=env4, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "trained before" in r.stdout and "README.md" in r.stdout, r.stdout + r.stderr
+    assert not list((tmp_path / "runs4").glob("ctl/model_*.pt"))
 
 
 def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
@@ -122,8 +134,13 @@ def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
         d.mkdir()
     (src / "wp_module_abc").mkdir()
     (src / "wp_module_abc" / "module.cubin").write_bytes(b"\x7fELF" + bytes(100))
+    (src / "wp_module_abc" / "module.meta").write_text("{}")
+    (src / "wp_module_abc" / "module.cu").write_text("// generated source: not carried back")
+    (src / "lto").mkdir()
+    (src / "lto" / "abc.lto").write_bytes(bytes(10))
     with tarfile.open(tmp_path / "in.tar.gz", "w:gz") as t:
         t.add(src / "wp_module_abc", arcname="wp_module_abc")
+        t.add(src / "lto", arcname="lto")
     env = {
         **os.environ,
         "OUT": str(out),
@@ -137,7 +154,8 @@ def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
     assert (dst / ".from-carry").is_file() and "unpacked" in r.stdout
     with tarfile.open(out / "warp_cache.tar.gz") as t:
         names = set(t.getnames())
-    assert "./wp_module_abc/module.cubin" in names and "./.from-carry" not in names
+    assert {"./wp_module_abc/module.cubin", "./wp_module_abc/module.meta"} <= names
+    assert not {"./.from-carry", "./wp_module_abc/module.cu", "./lto/abc.lto"} & names, names
     # over the size limit: nothing is returned (the device tool would drop a file over 16 MB)
     (out / "warp_cache.tar.gz").unlink()
     env["WARP_CACHE_MAX_BYTES"] = "10"

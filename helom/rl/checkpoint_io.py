@@ -22,7 +22,14 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["CheckpointError", "load_checkpoint", "numpy_rng_state", "set_numpy_rng_state"]
+__all__ = [
+    "CheckpointError",
+    "load_checkpoint",
+    "numpy_rng_state",
+    "pack_metrics",
+    "set_numpy_rng_state",
+    "unpack_metrics",
+]
 
 # What the numpy arrays of the legacy RNG state need, by the names torch reports for them.
 _RECONSTRUCT = np._core.multiarray._reconstruct
@@ -120,6 +127,47 @@ def set_numpy_rng_state(state: Any) -> None:
             float(state["cached_gaussian"]),
         )
     np.random.set_state(state)  # noqa: NPY002
+
+
+# unpack_metrics's cell kinds: the key was not logged that iteration / a number / None
+_ABSENT, _NUMBER, _NONE = 0, 1, 2
+
+
+def pack_metrics(metrics: Any) -> Any:
+    """The runner's per-iteration metrics (a list of {name: float | None}) as two tensors and the names.
+
+    A list of dicts pickles at ~27 bytes a number: 3.8 MB of a planner's 11.6 MB light checkpoint after
+    3280 iterations, growing with every call, and light checkpoints travel in each device call's 64 MiB.
+    Packed: float64 values (exact for Python floats, and for env-step counts past 2**24) and an int8 kind
+    per cell (absent / number / None), 9 bytes a number, unpacked exactly by `unpack_metrics`.
+    Anything already packed (or not a list of dicts) is returned unchanged."""
+    if not isinstance(metrics, list) or not all(isinstance(m, dict) for m in metrics):
+        return metrics
+    names = list(dict.fromkeys(k for m in metrics for k in m))
+    values = torch.zeros(len(metrics), len(names), dtype=torch.float64)
+    kinds = torch.zeros(len(metrics), len(names), dtype=torch.int8)
+    for i, m in enumerate(metrics):
+        for j, k in enumerate(names):
+            if k not in m:
+                continue
+            if m[k] is None:
+                kinds[i, j] = _NONE
+            else:
+                values[i, j], kinds[i, j] = float(m[k]), _NUMBER
+    return {"names": names, "values": values, "kinds": kinds}
+
+
+def unpack_metrics(metrics: Any) -> list[dict[str, float | None]]:
+    """The list of dicts that `pack_metrics` packed; a list (full checkpoints, older light ones) as is."""
+    if metrics is None:
+        return []
+    if isinstance(metrics, list):
+        return list(metrics)
+    names, values, kinds = metrics["names"], metrics["values"].tolist(), metrics["kinds"].tolist()
+    return [
+        {k: (v if c == _NUMBER else None) for k, v, c in zip(names, row, crow, strict=True) if c != _ABSENT}
+        for row, crow in zip(values, kinds, strict=True)
+    ]
 
 
 def atomic_write(path: Path, write: Any) -> None:

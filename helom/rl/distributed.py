@@ -247,7 +247,7 @@ def load_training_state(runner: Any, path: str | os.PathLike) -> None:
     """Resume on a rank other than 0 from rank 0's checkpoint: networks, normalizers, optimizers, lr,
     iteration and step count. The env state and RNG streams in the file are rank 0's, so this rank keeps
     its own (its worlds restart: a multi-rank resume is not bit-exact)."""
-    from .checkpoint_io import CheckpointError, load_checkpoint
+    from .checkpoint_io import CheckpointError, load_checkpoint, unpack_metrics
     from .runner import CHECKPOINT_FORMAT
 
     ckpt = load_checkpoint(path, f"a {CHECKPOINT_FORMAT} training checkpoint")  # weights_only=True
@@ -256,4 +256,4 @@ def load_training_state(runner: Any, path: str | os.PathLike) -> None:
     runner.alg.load_state_dict(ckpt["alg"], load_optimizer=True)
     runner.iteration = int(ckpt["iteration"])
     runner.total_env_steps = int(ckpt["total_env_steps"])
-    runner.metrics = list(ckpt.get("metrics", []))
+    runner.metrics = unpack_metrics(ckpt.get("metrics"))

@@ -11,7 +11,7 @@ from typing import Any
 
 import torch
 
-from .checkpoint_io import CheckpointError, atomic_write, load_checkpoint
+from .checkpoint_io import CheckpointError, atomic_write, load_checkpoint, unpack_metrics
 from .config import RunnerConfig, config_to_dict
 from .curves import plot_training_curves, progress
 from .env import VecEnv, check_env, check_obs
@@ -415,7 +415,7 @@ class OnPolicyRunner:
             return ckpt.get("infos")
         self.iteration = int(ckpt["iteration"])
         self.total_env_steps = int(ckpt["total_env_steps"])
-        self.metrics = list(ckpt.get("metrics", []))
+        self.metrics = unpack_metrics(ckpt.get("metrics"))  # light copies pack them
         if ckpt["env"] is not None and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(ckpt["env"])
             for k, v in ckpt["obs"].items():

@@ -22,11 +22,15 @@ if [ -f "$_cache_in" ]; then
 fi
 
 # Write the kernel cache to $OUT/warp_cache.tar.gz when it fits the device tool's 16 MB a file.
+# Warp takes a module from its cache when the binary (.cubin / .ptx) and its .meta are there (warp's
+# Module build skips compiling on exactly those two files); the generated CUDA sources (*.cu, 11 MB for
+# mujoco_warp and helom) and the mathdx link-time objects (lto/, 6 MB) are only read when a module is
+# compiled again, so they stay out: 2.7 MB instead of 10.6, small enough to ride with any chunk.
 save_warp_cache() {
   local dir; dir=$(_warp_cache_dir)
   [ -n "$dir" ] && [ -d "$dir" ] || return 0
   local tmp=/tmp/warp_cache.tar.gz limit=${WARP_CACHE_MAX_BYTES:-15000000}
-  tar -czf "$tmp" -C "$dir" --exclude=.from-carry . || return 0
+  tar -czf "$tmp" -C "$dir" --exclude=.from-carry --exclude='*.cu' --exclude=./lto . || return 0
   local size; size=$(stat -c %s "$tmp")
   if [ "$size" -le "$limit" ]; then
     mv "$tmp" "$OUT/warp_cache.tar.gz" && echo "warp kernel cache: $OUT/warp_cache.tar.gz ($size bytes)"

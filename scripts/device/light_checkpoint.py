@@ -1,5 +1,5 @@
 """Write a light copy of a training checkpoint: networks, optimizers (Adam moments in bfloat16),
-normalizers, iteration, RNG.
+normalizers, iteration, RNG, the per-iteration metrics (packed into tensors, helom.rl.checkpoint_io).
 
     python scripts/device/light_checkpoint.py RUN/model_500.pt OUT/model_light.pt [--full]
 The full checkpoint also carries every world's simulator state, observations and history (tens of MB
@@ -18,7 +18,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from helom.rl.checkpoint_io import CheckpointError, load_checkpoint  # noqa: E402
+from helom.rl.checkpoint_io import CheckpointError, load_checkpoint, pack_metrics  # noqa: E402
 from helom.rl.runner import CHECKPOINT_FORMAT  # noqa: E402
 
 
@@ -44,6 +44,8 @@ def light_copy(src: Path, dst: Path, full: bool = False) -> Path:
     if not full:
         ckpt["env"], ckpt["obs_history"], ckpt["obs"] = None, None, {}
         _moments_bf16(ckpt.get("alg", {}))
+    # every iteration's metrics, packed (a list of dicts grows 1.1 kB an iteration; the runner unpacks)
+    ckpt["metrics"] = pack_metrics(ckpt.get("metrics", []))
     rng = ckpt.get("rng", {})
     if isinstance(rng.get("numpy"), tuple):  # legacy np.random.get_state(): (name, uint32 keys, pos, ...)
         name, keys, pos, has_gauss, cached = rng["numpy"]

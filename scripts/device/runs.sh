@@ -11,6 +11,18 @@ set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 RUNS=${RUNS_ROOT:-/tmp/runs} PACK=${PACK_ROOT:-/tmp/pack}
 names=()
+# A run that trained before (its committed ledger.jsonl) and has no checkpoint here, carried or committed:
+# its light checkpoint was moved to git history when the run finished (the folder's README names the
+# commit; `git show COMMIT:PATH > PATH` restores it). Stop rather than train it again from scratch.
+for ((i = 1; i < $#; i += 2)); do
+  name=${!i} landed=${LANDED_ROOT:-assets/checkpoints}/${!i}
+  if ! ls "$RUNS/$name"/model_*.pt >/dev/null 2>&1 && [ ! -f "${RESUME_ROOT:-.device/resume}/$name/model_light.pt" ] \
+    && [ ! -f "$landed/model_light.pt" ] && [ -f "$landed/ledger.jsonl" ]; then
+    echo "$name: trained before ($landed/ledger.jsonl) but its model_light.pt is not in this tree: restore it" \
+      "from git history (see $landed/README.md) to continue it, or name a new run"
+    exit 2
+  fi
+done
 t_start=$(date +%s)
 while [ $# -ge 2 ]; do
   name=$1 args=$2; shift 2

@@ -180,3 +180,21 @@ def test_light_checkpoint_keeps_the_envs_progress(tmp_path):
     with pytest.warns(UserWarning, match="curriculum progress"):
         fresh.load(light)
     assert fresh.env.level.tolist() == [[4, 4]]
+
+
+def test_metrics_pack_into_tensors_and_unpack_exactly(tmp_path):
+    from helom.rl.checkpoint_io import pack_metrics, unpack_metrics
+
+    metrics = [
+        {"iteration": 1.0, "Log/success_rate": 0.25, "Log/success_time_s": None},
+        {"iteration": 2.0, "Log/success_rate": 1 / 3, "Perf/total_env_steps": 1289748480.0 + 1},
+        {"iteration": 3.0, "Log/success_time_s": 8.175310134887695},
+    ]
+    packed = pack_metrics(metrics)
+    assert packed["values"].dtype == torch.float64 and tuple(packed["values"].shape) == (3, 4)
+    torch.save({"metrics": packed}, tmp_path / "m.pt")
+    back = unpack_metrics(load_checkpoint(tmp_path / "m.pt")["metrics"])  # weights_only=True reads it
+    assert back == metrics  # same keys per iteration (absent stays absent), None stays None, floats exact
+    assert [list(m) for m in back] == [list(m) for m in metrics]
+    assert pack_metrics(packed) is packed  # packing twice changes nothing
+    assert unpack_metrics(metrics) == metrics and unpack_metrics(None) == []  # older checkpoints: a list
