@@ -43,6 +43,10 @@ TABLE_I = {  # key: (row name, paper success rate %, paper average time s)
 }
 """Paper Table I (1000 simulated episodes). Its text gives 20 % for w/o curriculum, the table 49.3 %."""
 ABLATIONS = tuple(k for k in TABLE_I if k != "helom")
+VARIANTS = {"tilt_penalty": "HeLoM + tilt penalty"}
+"""Named variants beyond the paper (a change of method beside HeLoM's reference run; its checkpoint
+README says what changed and why): Table I lists each below the paper's rows when its checkpoint is
+there, with no paper value."""
 
 OOD_RANGES = {
     "heavy": ObjectRanges(mass=(15.0, 25.0)),

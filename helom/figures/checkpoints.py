@@ -27,6 +27,7 @@ PLANNER_FOLDERS = {
     "no_turn_reward": "planner_no_turn_reward",
     "no_phase_weights": "planner_no_phase_weights",
     "no_smoothness": "planner_no_smoothness",
+    "tilt_penalty": "planner_tilt_penalty",  # a named variant beyond the paper (helom.eval.push.VARIANTS)
 }
 """Table I key -> folder under the checkpoint root."""
 

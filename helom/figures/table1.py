@@ -3,7 +3,9 @@
 Each method with a checkpoint runs through `helom.eval.push.evaluate_episodes` (same episodes for
 every method: same seed and world layout, no curriculum, the 25 s limit, success d < 0.05 m and
 yaw error < 5 deg). A method without a checkpoint gets "not trained" in its cells and the JSON says
-which file was missing; no number is ever filled in for it.
+which file was missing; no number is ever filled in for it. Named variants beyond the paper
+(`helom.eval.push.VARIANTS`) follow the paper's rows, on the same episodes, when their checkpoint is
+there (no paper value; absent ones are left out of the table and listed in the JSON).
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from helom.eval.push import TABLE_I, evaluate_episodes
+from helom.eval.push import TABLE_I, VARIANTS, evaluate_episodes
 from helom.figures.checkpoints import RANDOM, controller_for, find_planner, planner_path
 from helom.figures.common import Context, rel, write_json, write_text
 from helom.figures.tables import latex_table, markdown_table
@@ -50,13 +52,8 @@ def make(ctx: Context) -> dict:
     rows: dict[str, dict] = {}
     checkpoints: dict = {}
     controllers: dict[Path, object] = {}  # each planner runs with the controller it was trained on
-    for key, (method, paper_sr, paper_t) in TABLE_I.items():
-        path, reason = _checkpoint_for(ctx, key)
-        row = {"method": method, "paper_success_rate": paper_sr, "paper_avg_time_s": paper_t}
-        if path is None:
-            rows[key] = {**row, "status": NOT_TRAINED, "reason": reason}
-            print(f"  {method:40s} {NOT_TRAINED} ({reason})", flush=True)
-            continue
+
+    def measure(key: str, path: Path, row: dict) -> None:
         from helom.envs.planner_train import load_frozen_policy
 
         checkpoints[f"planner_{key}"] = path
@@ -65,15 +62,14 @@ def make(ctx: Context) -> dict:
         checkpoints[f"controller_{key}"] = ctl
         if ctl not in controllers:
             controllers[ctl] = load_frozen_policy(ctl, ctx.device)
-        controller = controllers[ctl]
         res = evaluate_episodes(
             planner,
-            controller,
+            controllers[ctl],
             episodes,
             device=ctx.device,
             seed=ctx.seed,
             episode_seconds=seconds,
-            label=method,
+            label=row["method"],
         )
         rows[key] = {
             **row,
@@ -81,6 +77,24 @@ def make(ctx: Context) -> dict:
             "iterations": _trained_iterations(path),
             **res,  # incl. friction_combine: each planner runs under its training physics
         }
+
+    for key, (method, paper_sr, paper_t) in TABLE_I.items():
+        path, reason = _checkpoint_for(ctx, key)
+        row = {"method": method, "paper_success_rate": paper_sr, "paper_avg_time_s": paper_t}
+        if path is None:
+            rows[key] = {**row, "status": NOT_TRAINED, "reason": reason}
+            print(f"  {method:40s} {NOT_TRAINED} ({reason})", flush=True)
+            continue
+        measure(key, path, row)
+    absent = {}
+    for key, method in VARIANTS.items():
+        path = None if ctx.planner is not None else find_planner(ctx.checkpoints, key)
+        if path is None:  # --planner replaces HeLoM's row: the table is then about that planner
+            absent[key] = (
+                "--planner given" if ctx.planner is not None else rel(planner_path(ctx.checkpoints, key))
+            )
+            continue
+        measure(key, path, {"method": method, "paper_success_rate": None, "paper_avg_time_s": None})
 
     if ctx.quick:
         size_note = f"Quick run: {episodes} episodes per method (the paper: 1000)."
@@ -97,6 +111,12 @@ def make(ctx: Context) -> dict:
         "the end of the episode (ours only; not in the paper).",
         f'"{NOT_TRAINED}": no checkpoint of that method exists in this checkout (reason in table1.json).',
     ]
+    variants = [VARIANTS[k] for k in VARIANTS if k in rows]
+    if variants:
+        notes.append(
+            f"{', '.join(variants)}: a named variant beyond the paper (a change of method beside HeLoM's "
+            "reference run; what changed and why: its checkpoint folder's README.md); no paper value."
+        )
     by_controller: dict[str, list[str]] = {}
     for key, r in rows.items():
         if f"controller_{key}" in checkpoints:
@@ -131,7 +151,7 @@ def make(ctx: Context) -> dict:
             ge = r["goal_error"]
             dist = f"{ge['start_distance_m_median']:.2f} -> {ge['final_distance_m_median']:.2f}"
         body.append(
-            [r["method"], sr, f"{r['paper_success_rate']:.1f}", t, f"{r['paper_avg_time_s']:.2f}", dist]
+            [r["method"], sr, _fmt(r["paper_success_rate"], 1), t, _fmt(r["paper_avg_time_s"], 2), dist]
         )
 
     out = ctx.out
@@ -147,6 +167,7 @@ def make(ctx: Context) -> dict:
         episodes_per_method=episodes,
         episode_seconds=seconds,
         rows=rows,
+        variants_absent=absent,
     )
     write_json(out / "table1.json", side)
     measured = [k for k, r in rows.items() if r["status"] == "measured"]

@@ -60,6 +60,7 @@ def test_table1_not_trained_without_checkpoints(tmp_path, empty_root):
     tex = (tmp_path / "table1.tex").read_text()
     side = _sidecar(tmp_path, "table1")
     assert "--only table1" in side["command"] and side["seed"] == 2024
+    assert side["variants_absent"] == {"tilt_penalty": rel(empty_root / "planner_tilt_penalty" / "policy.pt")}
     assert side["checkpoints"] == {}  # no planner ran, so no controller either
     for key, row in side["rows"].items():
         assert row["status"] == "not trained" and "no checkpoint at" in row["reason"], key
@@ -80,6 +81,10 @@ def test_table1_measures_a_checkpoint(tmp_path):
     trained_on = "assets/checkpoints/ctrl_axes_p/export/policy.pt"
     info["env"] = {"controller": {"source": trained_on}}
     (root / "planner" / "policy.json").write_text(json.dumps(info))
+    # a named variant beyond the paper (helom.eval.push.VARIANTS): its own row, no paper value
+    (root / "planner_tilt_penalty").mkdir()
+    torch.jit.script(UntrainedPlanner(seed=2)).save(str(root / "planner_tilt_penalty" / "policy.pt"))
+    (root / "planner_tilt_penalty" / "policy.json").write_text(json.dumps(info))
     out = tmp_path / "out"
     code, parts = _run(
         out, "--only", "table1", "--checkpoints", str(root), "--size", "table1_episodes=2", *TINY
@@ -88,12 +93,19 @@ def test_table1_measures_a_checkpoint(tmp_path):
     rows = _sidecar(out, "table1")["rows"]
     assert rows["helom"]["status"] == "measured" and rows["helom"]["episodes"] == 2
     assert _sidecar(out, "table1")["checkpoints"]["controller_helom"]["path"] == trained_on
-    assert f"Frozen controller: HeLoM: {trained_on}." in (out / "table1.md").read_text()
+    assert f"Frozen controller: HeLoM, HeLoM + tilt penalty: {trained_on}." in (out / "table1.md").read_text()
     assert math.isfinite(rows["helom"]["success_rate"])
     ge = rows["helom"]["goal_error"]
     assert ge["start_distance_m_median"] > 0.05, ge  # targets are drawn beyond the success band
     assert math.isfinite(ge["final_distance_m_median"]) and 0 <= ge["closer_than_start_pct"] <= 100, ge
-    assert all(rows[k]["status"] == "not trained" for k in rows if k != "helom")
+    assert all(rows[k]["status"] == "not trained" for k in rows if k not in ("helom", "tilt_penalty"))
+    assert rows["tilt_penalty"]["status"] == "measured" and rows["tilt_penalty"]["episodes"] == 2
+    variant = next(
+        line for line in (out / "table1.md").read_text().splitlines() if line.startswith("| HeLoM + tilt")
+    )
+    cells = [c.strip() for c in variant.strip("|").split("|")]
+    assert cells[0] == "HeLoM + tilt penalty" and cells[2] == cells[4] == "-"  # no paper value
+    assert "a named variant beyond the paper" in (out / "table1.md").read_text()
     assert _sidecar(out, "table1")["checkpoints"]["planner_helom"]["sha256"]
     helom = next(
         line for line in (out / "table1.md").read_text().splitlines() if line.startswith("| HeLoM |")
