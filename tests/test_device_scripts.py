@@ -404,3 +404,17 @@ def test_land_run_names_the_committed_controller_in_a_planner_sidecar(tmp_path, 
         "assets/checkpoints/ctl/"
     )
     assert rewritten == ["/tmp/runs/ctl/ -> assets/checkpoints/ctl/"]
+
+
+def test_land_run_warns_when_the_tree_leaves_a_device_call_too_little_room():
+    spec = importlib.util.spec_from_file_location("land_run", ROOT / "scripts/device/land_run.py")
+    land_run = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(land_run)
+    mib = 2**20
+    lights = {"assets/checkpoints/a/model_light.pt": 8 * mib, "assets/checkpoints/b/model_light.pt": 6 * mib}
+    assert land_run.tree_warning(53 * mib, lights) is None  # 53 + 8 (chunk) + 3 (cache) = 64 MiB
+    w = land_run.tree_warning(54 * mib, lights)
+    assert "54.0 MiB" in w and "git history" in w
+    assert w.index("a/model_light.pt (8.0 MiB)") < w.index("b/model_light.pt (6.0 MiB)")  # largest first
+    tree = land_run.tree_bytes()
+    assert tree is None or tree > 0  # this checkout (None where git is missing)

@@ -4,9 +4,10 @@
 # under its own time limit, packed into $OUT/evals.tar.gz after every step (a call cut short keeps what
 # it measured). planners.sh ends with it; alone it is an evaluation-only call, for a run trained by an
 # earlier call on this (warm) machine, else for the committed one:
-#   RUN=planner_tilt_penalty EVAL_S=80 EVAL_ROBUST_S=120 EVAL_IRREGULAR_S=120 bash scripts/device/eval_planner.sh
+#   RUN=planner_tilt_penalty EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=300 bash scripts/device/eval_planner.sh
 # Each eval_push.py call measures Table I first (its robustness rows sit beside it), so the three
-# limits each need ~40 s for that part on one H200 at 1000 episodes.
+# limits each need ~40 s for that part on one H200 at 1000 episodes; the irregular objects' first one
+# took 67-154 s more (its meshes' model), the other five ~7 s each: 200 s ended a pass after four.
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 R=${RUNS_ROOT:-/tmp/runs}

@@ -21,6 +21,7 @@ import argparse
 import json
 import re
 import shutil
+import subprocess
 import sys
 import tarfile
 import tempfile
@@ -35,6 +36,39 @@ COPIED = ("model_light.pt", "model.json", "train_config.json", "training_curves.
 # policy.pt (1.8 MB for the Controller) is left out of runs in progress; scripts/export_onnx.py DEST/export
 # writes it for the run that is picked
 LEFT_OUT = ("policy.onnx",)
+
+
+# One device call carries the working tree and its carried paths within 64 MiB: the tree must leave
+# room for stage.sh's smallest package chunk (8 MiB) and the Warp kernel cache (env.sh, ~3 MiB).
+CALL_MIB, SMALLEST_CHUNK_MIB, CACHE_MIB = 64, 8, 3
+
+
+def tree_bytes(root: Path = ROOT) -> int | None:
+    """Bytes of what a device call copies: tracked files and untracked ones git does not ignore."""
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "-z", "-co", "--exclude-standard"], cwd=root, capture_output=True, check=True
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    files = (root / f.decode() for f in out.split(b"\0") if f)
+    return sum(f.stat().st_size for f in files if f.is_file())
+
+
+def tree_warning(tree: int, lights: dict[str, int]) -> str | None:
+    """A warning when the tree leaves a device call too little room, naming the committed light
+    checkpoints (`lights`: path -> bytes) that could move to git history; None when it fits."""
+    room = (CALL_MIB - SMALLEST_CHUNK_MIB - CACHE_MIB) * 2**20
+    if tree <= room:
+        return None
+    listed = ", ".join(f"{p} ({b / 2**20:.1f} MiB)" for p, b in sorted(lights.items(), key=lambda x: -x[1]))
+    return (
+        f"warning: the working tree is {tree / 2**20:.1f} MiB, over the {room / 2**20:.0f} MiB that leave a "
+        f"device call ({CALL_MIB} MiB) room for a package chunk and the kernel cache: the next session's "
+        "calls would not fit. Move a finished run's light checkpoint to git history (`git rm` it after "
+        "committing, and name that commit in its README, as assets/checkpoints/planner/README.md does). "
+        f"Committed light checkpoints: {listed or 'none'}"
+    )
 
 
 def checkpoint_iteration(path: Path) -> int:
@@ -161,6 +195,14 @@ def main(argv: list[str] | None = None) -> None:
         f"commit {dest}: the next call's runs.sh continues run {name} from its model_light.pt "
         "(the working tree travels with every call)"
     )
+    tree = tree_bytes()
+    if tree is not None:
+        lights = {
+            str(p.relative_to(ROOT)): p.stat().st_size for p in (ROOT / "assets").glob("**/model_light.pt")
+        }
+        warning = tree_warning(tree, lights)
+        if warning:
+            print(warning)
 
 
 if __name__ == "__main__":

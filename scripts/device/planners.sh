@@ -9,7 +9,7 @@
 #   PLANNERS=planner_tilt_penalty MINUTES=8 bash scripts/device/planners.sh   # the named variant (issue 14),
 #     fine-tuned from HeLoM's newest checkpoint (seed_parent.sh), evaluated under its own name
 #   MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh   # train only; then, on the warm machine:
-#   RUN=planner EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=200 bash scripts/device/eval_planner.sh
+#   RUN=planner EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=300 bash scripts/device/eval_planner.sh
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
 source scripts/device/seed_parent.sh  # seed_from_parent: a variant starts from HeLoM's run
