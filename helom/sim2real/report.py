@@ -44,7 +44,8 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         v = report["validation"]
         L.append(
             f"**No library effect explains the gap well** (best set {v['tried_effects'] or 'none'} explains "
-            f"{100 * v['explained']:.0f} % of the validation error, below the threshold): no effect is named."
+            f"{100 * v['explained']:.0f} % of the validation error above the noise floor, below the "
+            "threshold): no effect is named."
         )
     fb = report.get("actuator_net")
     if fb:

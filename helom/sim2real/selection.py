@@ -27,8 +27,10 @@ The criterion, in order:
    selection then resumes from what stays with the dropped effects out of the library (resume, on):
    a round picks one of its passing candidates, and the one it picked may have hidden another that
    holds on unseen points; whatever it adds is tested the same way, until nothing is dropped.
-3. The named set must explain >= explain_min (50 %) of the nominal validation error; else nothing is
-   named and the workflow falls back to the actuator network.
+3. The named set must explain >= explain_min (50 %) of the nominal validation error above the floor
+   eps2 (sigma^2) that every validation score carries (the geometric mean of segment MSE + eps2: a
+   perfect model scores eps2, so the share is measured of val_nominal - eps2); else nothing is named
+   and the workflow falls back to the actuator network.
 Effects are non-overlapping by construction (effects.py), so a flexible one cannot stand in for
 another's parameters; an effect that is identifiable only on some data (servo_damping: servo-off
 samples, effects.SERVO_OFF_MIN) is a candidate only on such data (effects.offered).
@@ -506,7 +508,10 @@ class Selector:
             points["tests"] += more.get("tests", [])
             points["kept"] = more.get("kept", list(current))
         val_final = float(self.gm(self.engine.refine(self.pv, [cur_cfg])[0])[0]) if current else val_nominal
-        explained = 1.0 - val_final / val_nominal if val_nominal > 0 else 0.0
+        # of the error above eps2: measured of the whole score, a perfect model would explain at most
+        # 1 - eps2 / val_nominal, 50 % of a gap at twice the noise floor (docs/sim2real/README.md, 3.)
+        excess = val_nominal - self.eps2
+        explained = 1.0 - (val_final - self.eps2) / excess if excess > 0 else 0.0
         explains_well = bool(current) and explained >= o.explain_min
         return {
             "named": list(current) if explains_well else [],

@@ -86,7 +86,8 @@ class Options:
     penalty: float = 0.05
     """Relative score penalty per fitted parameter (parsimony among equals)."""
     explain_min: float = 0.5
-    """The named set must explain this share of the nominal validation error."""
+    """The named set must explain this share of the nominal validation error above the noise floor
+    (the validation score of a perfect model, eps2 = sigma^2; selection.py, step 3)."""
     net_history: int = 3
     """Actuator network: samples of history."""
     net_steps: int = 1500

@@ -20,6 +20,7 @@ class Scripted(Selector):
 
     def __init__(self, forwards, keeps, resume=True):
         self.opts = SimpleNamespace(resume=resume, explain_min=0.5)
+        self.eps2 = 0.01  # the noise floor's square: the score of a perfect model
         self.log = lambda *a: None
         self.forwards, self.keeps = list(forwards), dict(keeps)
         self.calls = []
@@ -91,3 +92,20 @@ def test_without_resume_the_kept_set_stands():
     res = sel.run()
     assert sel.calls == [(None, ())]
     assert res["named"] == ["coulomb_friction"] and res["operating_points"]["resumed"] == []
+
+
+def test_the_explained_share_is_of_the_error_above_the_noise_floor():
+    """A perfect model (validation score eps2) explains all of a gap at twice the floor: measured of
+    the whole score it was 50 %, at the threshold, however good the model."""
+    sel = Scripted(forwards=[("delay",)], keeps={})
+    sel.eps2 = 0.05  # nominal score 1.0 (forward), named set 0.1 (gm)
+    res = sel.run()
+    assert abs(res["explained"] - (1 - (0.1 - 0.05) / (1.0 - 0.05))) < 1e-12 and res["named"] == ["delay"]
+    sel = Scripted(forwards=[("delay",)], keeps={})
+    sel.eps2, sel.gm = 0.5, lambda sse: np.array([0.5])  # nominal 2 eps2, the named set at the floor
+    res = sel.run()
+    assert res["explained"] == 1.0 and res["explains_well"] and res["named"] == ["delay"]
+    sel = Scripted(forwards=[("delay",)], keeps={})
+    sel.eps2, sel.gm = 0.5, lambda sse: np.array([0.8])  # 40 % of the excess: not named
+    res = sel.run()
+    assert abs(res["explained"] - 0.4) < 1e-12 and res["named"] == [] and not res["explains_well"]
