@@ -4,7 +4,7 @@
 # splits at 40 MiB in three chunks; every call also carries the whole working tree within 64 MiB, and
 # this tree holds the committed light checkpoints of runs in progress (7-8 MB each), so the default
 # chunk is what the tree leaves of 60 MiB (8 to 40): about 108 MiB in 7 calls of 17 MiB for a 43 MiB
-# tree. The Warp kernel cache (.device/warp_cache.tar.gz, 8-14 MiB) rides with the last, smaller chunk
+# tree. The Warp kernel cache (.device/warp_cache.tar.gz, ~3 MiB of compiled kernels) rides with the last chunk
 # when it fits, else in a call of its own (recv.sh keeps it on the machine for the calls after).
 #
 #   bash scripts/device/stage.sh        # writes .device/c0 ... .device/cN (git-excluded), prints the calls
