@@ -88,13 +88,12 @@ def make(ctx: Context) -> dict:
         measure(key, path, row)
     absent = {}
     for key, method in VARIANTS.items():
-        path = None if ctx.planner is not None else find_planner(ctx.checkpoints, key)
-        if path is None:  # --planner replaces HeLoM's row: the table is then about that planner
-            absent[key] = (
-                "--planner given" if ctx.planner is not None else rel(planner_path(ctx.checkpoints, key))
-            )
-            continue
-        measure(key, path, {"method": method, "paper_success_rate": None, "paper_avg_time_s": None})
+        if ctx.planner is not None:  # --planner replaces HeLoM's row: the table is then about that planner
+            absent[key] = "--planner given"
+        elif (path := find_planner(ctx.checkpoints, key)) is None:
+            absent[key] = rel(planner_path(ctx.checkpoints, key))
+        else:
+            measure(key, path, {"method": method, "paper_success_rate": None, "paper_avg_time_s": None})
 
     if ctx.quick:
         size_note = f"Quick run: {episodes} episodes per method (the paper: 1000)."

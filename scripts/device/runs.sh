@@ -9,6 +9,7 @@
 #                                         planner "--stage planner --controller ... --seed 1"
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache
+source scripts/device/seed_parent.sh  # resume_source: where a run continues from
 RUNS=${RUNS_ROOT:-/tmp/runs} PACK=${PACK_ROOT:-/tmp/pack}
 names=()
 # A run that trained before (its committed ledger.jsonl) and has no checkpoint here, carried or committed:
@@ -16,8 +17,7 @@ names=()
 # commit; `git show COMMIT:PATH > PATH` restores it). Stop rather than train it again from scratch.
 for ((i = 1; i < $#; i += 2)); do
   name=${!i} landed=${LANDED_ROOT:-assets/checkpoints}/${!i}
-  if ! ls "$RUNS/$name"/model_*.pt >/dev/null 2>&1 && [ ! -f "${RESUME_ROOT:-.device/resume}/$name/model_light.pt" ] \
-    && [ ! -f "$landed/model_light.pt" ] && [ -f "$landed/ledger.jsonl" ]; then
+  if [ -z "$(resume_source "$name")" ] && [ -f "$landed/ledger.jsonl" ]; then
     echo "$name: trained before ($landed/ledger.jsonl) but its model_light.pt is not in this tree: restore it" \
       "from git history (see $landed/README.md) to continue it, or name a new run"
     exit 2
@@ -28,12 +28,11 @@ while [ $# -ge 2 ]; do
   name=$1 args=$2; shift 2
   run=$RUNS/$name; mkdir -p "$run"
   resume=""
-  last=$(ls -t "$run"/model_*.pt 2>/dev/null | head -1)
-  seed_ckpt=${RESUME_ROOT:-.device/resume}/$name/model_light.pt  # carried from an earlier session
-  # else the committed run (scripts/device/land_run.py): it travels in the working tree itself
-  [ -f "$seed_ckpt" ] || seed_ckpt=${LANDED_ROOT:-assets/checkpoints}/$name/model_light.pt
-  if [ -z "$last" ] && [ -f "$seed_ckpt" ]; then
-    cp "$seed_ckpt" "$run/model_light.pt" && last=$run/model_light.pt && echo "$name: continues $seed_ckpt"
+  # this machine's newest, else one carried from an earlier session, else the committed run (it travels
+  # in the working tree itself)
+  last=$(resume_source "$name")
+  if [ -n "$last" ] && [ "${last#"$run"/}" = "$last" ]; then
+    cp "$last" "$run/model_light.pt" && echo "$name: continues $last" && last=$run/model_light.pt
   fi
   [ -n "$last" ] && resume="--resume $last"
   if [ -f "$run/train.log" ]; then wc -l <"$run/train.log" >"$run/.since_line"; else echo 0 >"$run/.since_line"; fi
