@@ -47,6 +47,7 @@ from helom.eval.push import (  # noqa: E402
     ABLATIONS,
     OOD_KINDS,
     TABLE_I,
+    TEST_SEED,
     NoIrregularObjects,
     ablation_paths,
     evaluate,
@@ -72,7 +73,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--device", default="cuda", help="cpu, cuda or cuda:N")
     p.add_argument("--num-envs", type=int, default=None, help="parallel worlds (default: --episodes)")
     p.add_argument(
-        "--seed", type=int, default=2024, help="seed of the evaluation episodes (not a training seed)"
+        "--seed", type=int, default=TEST_SEED, help="seed of the evaluation episodes (not a training seed)"
     )
     p.add_argument(
         "--ablation-dirs",

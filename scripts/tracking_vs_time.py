@@ -22,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.eval.report import FORMAT, backends, evaluate  # noqa: E402
 from helom.eval.stats import all_rows  # noqa: E402
+from helom.train.loop import snapshot_dirs  # noqa: E402
 
 PANELS = (  # (title, row filter)
     ("v_x alone", lambda r: r["group"] == "per_axis" and r["axis"] == "vx"),
@@ -29,13 +30,6 @@ PANELS = (  # (title, row filter)
     ("yaw alone", lambda r: r["group"] == "per_axis" and r["axis"] == "wz"),
     ("paper's rows (pooled linear velocity, yaw, feet)", lambda r: r["group"] == "paper"),
 )
-
-
-def snapshot_dirs(root: Path) -> list[Path]:
-    dirs = [d for d in root.glob("it_*") if (d / "policy.pt").is_file() and (d / "snapshot.json").is_file()]
-    if not dirs:
-        sys.exit(f"error: {root}: no it_<N>/ folders with policy.pt and snapshot.json")
-    return sorted(dirs, key=lambda d: int(d.name.split("_", 1)[1]))
 
 
 def settings(a: argparse.Namespace) -> dict:
@@ -90,8 +84,12 @@ def main(argv: list[str] | None = None) -> dict:
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     want = settings(a)
+    try:
+        dirs = snapshot_dirs(a.snapshots)
+    except FileNotFoundError as e:
+        sys.exit(f"error: {e}")
     points = []
-    for d in snapshot_dirs(a.snapshots):
+    for d in dirs:
         info = json.loads((d / "snapshot.json").read_text())
         out = a.out / f"eval_{d.name}.json"
         res = json.loads(out.read_text()) if out.is_file() else None

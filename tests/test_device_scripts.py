@@ -356,6 +356,27 @@ def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it
     assert not (out / "runs_args").exists()
 
 
+def test_planners_sh_fine_tunes_the_variant_without_entropy_bonus_from_it_with_snapshots(tmp_path):
+    out = _stub_device_tree(tmp_path, "planners.sh")
+    _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)
+    parent = tmp_path / "assets/checkpoints/planner_tilt_penalty"
+    parent.mkdir(parents=True)
+    (parent / "model_light.pt").write_bytes(b"tilt 3280")
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "EVAL": "0"}
+    env.update(PLANNERS="planner_tilt_penalty_no_entropy_bonus", SNAPSHOTS="1")
+    cmd = ["bash", "scripts/device/planners.sh"]
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    seed = tmp_path / ".device/resume/planner_tilt_penalty_no_entropy_bonus/model_light.pt"
+    assert seed.read_bytes() == b"tilt 3280"
+    args = (out / "runs_args").read_text().splitlines()
+    assert args[0] == "planner_tilt_penalty_no_entropy_bonus"
+    assert "--preset tilt_penalty --preset no_entropy_bonus" in args[1] and "--snapshots" in args[1]
+    env.pop("SNAPSHOTS")
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "--snapshots" not in (out / "runs_args").read_text().splitlines()[1]
+
+
 def test_eval_planner_sh_evaluates_the_committed_run_when_this_machine_has_none(tmp_path):
     out = _stub_device_tree(tmp_path, "eval_planner.sh")
     (tmp_path / "scripts/eval_push.py").write_text(

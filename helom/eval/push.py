@@ -43,10 +43,19 @@ TABLE_I = {  # key: (row name, paper success rate %, paper average time s)
 }
 """Paper Table I (1000 simulated episodes). Its text gives 20 % for w/o curriculum, the table 49.3 %."""
 ABLATIONS = tuple(k for k in TABLE_I if k != "helom")
-VARIANTS = {"tilt_penalty": "HeLoM + tilt penalty"}
+VARIANTS = {
+    "tilt_penalty": "HeLoM + tilt penalty",
+    "tilt_penalty_no_entropy_bonus": "HeLoM + tilt penalty, no entropy bonus",
+}
 """Named variants beyond the paper (a change of method beside HeLoM's reference run; its checkpoint
 README says what changed and why): Table I lists each below the paper's rows when its checkpoint is
 there, with no paper value."""
+
+TEST_SEED = 2024
+"""Table I's episodes (scripts/eval_push.py --seed; 2025 and 2026 are the other reported seeds)."""
+VALIDATION_SEED = 7
+"""The episodes that choose among a run's policy snapshots (scripts/push_vs_time.py), never one of the
+reported seeds: a snapshot picked on Table I's own episodes would carry its luck into the table."""
 
 OOD_RANGES = {
     "heavy": ObjectRanges(mass=(15.0, 25.0)),
@@ -295,7 +304,7 @@ def evaluate_episodes(
     episodes: int,
     *,
     device: str,
-    seed: int = 2024,
+    seed: int = TEST_SEED,
     num_envs: int | None = None,
     episode_seconds: float = 25.0,
     friction_combine: str | None = None,
@@ -373,7 +382,7 @@ def evaluate(
     *,
     episodes: int,
     device: str,
-    seed: int = 2024,
+    seed: int = TEST_SEED,
     num_envs: int | None = None,
     episode_seconds: float = 25.0,
     friction_combine: str | None = None,

@@ -27,7 +27,9 @@ PLANNER_FOLDERS = {
     "no_turn_reward": "planner_no_turn_reward",
     "no_phase_weights": "planner_no_phase_weights",
     "no_smoothness": "planner_no_smoothness",
-    "tilt_penalty": "planner_tilt_penalty",  # a named variant beyond the paper (helom.eval.push.VARIANTS)
+    # named variants beyond the paper (helom.eval.push.VARIANTS)
+    "tilt_penalty": "planner_tilt_penalty",
+    "tilt_penalty_no_entropy_bonus": "planner_tilt_penalty_no_entropy_bonus",
 }
 """Table I key -> folder under the checkpoint root."""
 

@@ -29,6 +29,16 @@ def snapshot_exporter(runner, directory: Path):
     return export
 
 
+def snapshot_dirs(root: Path) -> list[Path]:
+    """The it_<N>/ folders under `root` that `snapshot_exporter` completed (policy.pt and snapshot.json),
+    in iteration order; FileNotFoundError naming `root` when there are none."""
+    root = Path(root)
+    dirs = [d for d in root.glob("it_*") if (d / "policy.pt").is_file() and (d / "snapshot.json").is_file()]
+    if not dirs:
+        raise FileNotFoundError(f"{root}: no it_<N>/ folders with policy.pt and snapshot.json")
+    return sorted(dirs, key=lambda d: int(d.name.split("_", 1)[1]))
+
+
 def learn(runner, iterations: int, max_minutes: float | None, chunk: int, ctx=None, on_chunk=None) -> None:
     """Run `iterations` PPO iterations, in chunks so that a wall-time budget ends with a checkpoint.
 

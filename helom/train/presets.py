@@ -80,6 +80,13 @@ PRESETS: dict[str, Preset] = {
             "a named variant, not the paper's method (issue 14): r_obj_tilt weighted "
             f"{TILT_PENALTY_WEIGHT:g} dt instead of the table's -10 dt",
         ),
+        Preset(
+            "no_entropy_bonus",
+            "planner",
+            ("runner.ppo.entropy_coef=0.0",),
+            "a named variant's fine-tuning, not the paper's method (issue 14): no entropy bonus, so the "
+            "action noise is free to shrink (assets/checkpoints/planner_tilt_penalty/continued_4080)",
+        ),
     )
 }
 """Every preset, in the order their names join runner.experiment_name."""

@@ -17,6 +17,7 @@ policy=$R/$run/export
 case $run in
   planner) label=HeLoM ;;
   planner_tilt_penalty) label="HeLoM + tilt penalty" ;;
+  planner_tilt_penalty_no_entropy_bonus) label="HeLoM + tilt penalty, no entropy bonus" ;;
   *) label=$run ;;
 esac
 abl=""

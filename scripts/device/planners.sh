@@ -8,6 +8,9 @@
 #   PLANNERS="planner planner_no_curriculum" MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
 #   PLANNERS=planner_tilt_penalty MINUTES=8 bash scripts/device/planners.sh   # the named variant (issue 14),
 #     fine-tuned from HeLoM's newest checkpoint (seed_parent.sh), evaluated under its own name
+#   PLANNERS=planner_tilt_penalty_no_entropy_bonus SNAPSHOTS=1 MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh
+#     (then, on the warm machine: python scripts/push_vs_time.py /tmp/runs/NAME/snapshots --out $OUT/pvt \
+#      --episodes 1000 --disturb --every 100 --device cuda; $OUT/pvt/selected is the snapshot to report)
 #   MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh   # train only; then, on the warm machine:
 #   RUN=planner EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=300 bash scripts/device/eval_planner.sh
 set -uo pipefail
@@ -56,6 +59,9 @@ planners=(${PLANNERS:-planner})
 envs=${NUM_ENVS:-$([ ${#planners[@]} -eq 1 ] && echo 16384 || echo 2048)}
 common="--stage planner --controller $C --num-envs $envs --iterations 100000 --seed ${SEED:-1}"
 common="$common --env friction_combine=${FRICTION:-average}"
+# SNAPSHOTS=1: export the policy every CHUNK (50) iterations into the run's snapshots/, for
+# scripts/push_vs_time.py on the warm machine (the snapshot to report, picked on validation episodes)
+[ -n "${SNAPSHOTS:-}" ] && common="$common --snapshots"
 runs=()
 for k in "${planners[@]}"; do
   case $k in
@@ -66,7 +72,10 @@ for k in "${planners[@]}"; do
     planner_no_smoothness) runs+=("$k" "$common --no-smoothness") ;;
     # a named variant beside HeLoM (issue 14), fine-tuned from HeLoM's run (its newest checkpoint)
     planner_tilt_penalty) runs+=("$k" "$common --preset tilt_penalty"); seed_from_parent "$k" planner PLANNERS ;;
-    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty)"; exit 2 ;;
+    # its fine-tuning without the entropy bonus, from its committed it-3280 checkpoint (its README)
+    planner_tilt_penalty_no_entropy_bonus) runs+=("$k" "$common --preset tilt_penalty --preset no_entropy_bonus")
+      seed_from_parent "$k" planner_tilt_penalty PLANNERS ;;
+    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty, planner_tilt_penalty_no_entropy_bonus)"; exit 2 ;;
   esac
 done
 if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then
