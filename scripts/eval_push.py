@@ -102,6 +102,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--out", type=Path, default=None, help="JSON results (default: <policy folder>/eval_push.json)"
     )
     p.add_argument(
+        "--action-std-from",
+        type=Path,
+        default=None,
+        metavar="CHECKPOINT",
+        help="sample the --policy planner's actions with this training checkpoint's action noise "
+        "(model_<it>.pt / model_light.pt), as PPO does in training: a diagnostic of the mean action",
+    )
+    p.add_argument(
         "--label",
         default=None,
         help="name of the --policy planner's rows (default 'HeLoM'; a named variant: 'HeLoM + tilt penalty')",
@@ -147,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
             ood=a.ood,
             save=save,
             label=a.label,
+            action_std_from=a.action_std_from,
         )
     except (NoIrregularObjects, ValueError) as e:
         sys.exit(f"error: {e}")

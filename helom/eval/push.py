@@ -313,12 +313,15 @@ def evaluate_episodes(
     disturb: bool = False,
     label: str = "",
     verbose: bool = True,
+    action_std: torch.Tensor | None = None,
 ) -> dict:
     """`episodes` first episodes of fresh worlds (batches of `num_envs`, default all at once): outcome
     counts, success rate, mean time of the successes, where the objects ended, per-object success,
     front-foot contact with the object.
 
-    friction_combine: the object-ground friction rule, default the planner's training setting."""
+    friction_combine: the object-ground friction rule, default the planner's training setting.
+    action_std: sample the planner's actions around its mean with this std, as in training
+    (`action_std_of`); the results then say so ("action_std")."""
     from helom.envs.planner import OUTCOME_NAMES, OUTCOME_SUCCESS, trained_friction_combine
 
     if episodes < 1:
@@ -337,6 +340,8 @@ def evaluate_episodes(
             disturb=DISTURB if disturb else None,
             disturb_seed=seed * 1000 + rnd,
             watch=n,
+            action_std=action_std,
+            action_seed=seed * 1000 + rnd,
         )
         ep = first_episodes(r)
         parts.append(FirstEpisodes(**{f.name: _head(getattr(ep, f.name), n) for f in dataclasses.fields(ep)}))
@@ -353,6 +358,8 @@ def evaluate_episodes(
         "seconds": round(time.perf_counter() - t0, 1),
         "friction_combine": combine,
     }
+    if action_std is not None:
+        res["action_std"] = [round(float(x), 6) for x in action_std]
     d0, d1, y1 = ep.start_distance, ep.final_distance, ep.final_yaw_error
     res["goal_error"] = {  # at the end of each episode (one control step before the reset)
         "start_distance_m_median": float(d0.median()),
@@ -376,6 +383,24 @@ def evaluate_episodes(
     return res
 
 
+def action_std_of(checkpoint: Path, num_actions: int) -> torch.Tensor:
+    """The action noise std of a training checkpoint (model_<it>.pt or model_light.pt: the actor's
+    state-independent log-std, what PPO samples with); ValueError naming the file when it holds none
+    or one of another size."""
+    ck = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
+    try:
+        log_std = ck["alg"]["actor_critic"]["actor.log_std"]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"{checkpoint}: not a training checkpoint (no alg.actor_critic['actor.log_std'])"
+        ) from None
+    if log_std.shape != (num_actions,):
+        raise ValueError(
+            f"{checkpoint}: actor.log_std has shape {tuple(log_std.shape)}, the planner {num_actions} actions"
+        )
+    return log_std.float().exp()
+
+
 def evaluate(
     policies: Mapping[str, Path],
     controller_path: Path | None,
@@ -390,6 +415,7 @@ def evaluate(
     ood: Sequence[str] = (),
     save: Callable[[dict, bool], None] | None = None,
     label: str | None = None,
+    action_std_from: Path | None = None,
 ) -> dict:
     """Table I over `policies` ({TABLE_I key: policy path}, "helom" required), then the robustness
     tests on HeLoM's planner. Every planner runs with `controller_path`, or when None with the
@@ -397,7 +423,10 @@ def evaluate(
     TABLE_I's "HeLoM"): a named variant evaluated in HeLoM's place keeps its own name in the table
     and the JSON, beside the paper's HeLoM numbers. `save(results, complete)` runs after every method
     (a run cut short keeps what it measured) and at the end. Returns the results (scripts/eval_push.py's
-    JSON)."""
+    JSON). `action_std_from`: a training checkpoint of the "helom" planner (model_<it>.pt or
+    model_light.pt); its planner's actions are then sampled with the checkpoint's action noise
+    (`action_std_of`), as in training, in every test of it (a diagnostic: the table's rows are the mean
+    action's)."""
     from helom.envs.planner import trained_controller
     from helom.envs.planner_train import load_frozen_policy
 
@@ -419,6 +448,10 @@ def evaluate(
                 f"helom/eval/push.py evaluate: {policies[key]}: its sidecar names no controller that is here "
                 "(env.controller.source); pass the controller it was trained on (--controller)"
             )
+    std = None
+    if action_std_from is not None:  # the rows name the sampling: they are not Table I's mean-action rows
+        std = action_std_of(action_std_from, planners["helom"].num_actions)
+        label = f"{label or TABLE_I['helom'][0]}, sampled actions"
     loaded = {p: load_frozen_policy(p, device) for p in set(paths.values())}
     controllers = {key: loaded[p] for key, p in paths.items()}
     results: dict = {
@@ -431,6 +464,7 @@ def evaluate(
             "controllers": {k: str(v) for k, v in paths.items()},
             "policies": {k: str(v) for k, v in policies.items()},
             "label": label or TABLE_I["helom"][0],
+            "action_std_from": None if action_std_from is None else str(action_std_from),
         },
         "table_i": {},
     }
@@ -446,7 +480,10 @@ def evaluate(
         if key not in policies:
             continue
         name = (label or name) if key == "helom" else name
-        res = evaluate_episodes(planners[key], controllers[key], episodes, label=name, **common)
+        sampled = std if key == "helom" else None
+        res = evaluate_episodes(
+            planners[key], controllers[key], episodes, label=name, action_std=sampled, **common
+        )
         results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
         save(results, False)
 
@@ -454,7 +491,9 @@ def evaluate(
     hl = results["config"]["label"]
     if disturb:
         print("Robustness: mid-push disturbance (Fig. 5)")
-        res = evaluate_episodes(helom, controller, episodes, disturb=True, label=f"{hl}, disturbed", **common)
+        res = evaluate_episodes(
+            helom, controller, episodes, disturb=True, label=f"{hl}, disturbed", action_std=std, **common
+        )
         results["disturb"] = {**res, "disturbance": DISTURB}
         save(results, False)
     if ood:
@@ -463,7 +502,9 @@ def evaluate(
     for kind in ood:
         if kind != "irregular":
             r = OOD_RANGES[kind]
-            res = evaluate_episodes(helom, controller, episodes, objects=r, label=f"{hl}, {kind}", **common)
+            res = evaluate_episodes(
+                helom, controller, episodes, objects=r, label=f"{hl}, {kind}", action_std=std, **common
+            )
             results["ood"][kind] = {**res, "ranges": dataclasses.asdict(r)}
             save(results, False)
             continue
@@ -473,7 +514,13 @@ def evaluate(
         for folder, k in zip(folders, per, strict=True):
             if k > 0:
                 parts[folder.name] = evaluate_episodes(
-                    helom, controller, k, irregular=folder, label=f"{hl}, irregular {folder.name}", **common
+                    helom,
+                    controller,
+                    k,
+                    irregular=folder,
+                    label=f"{hl}, irregular {folder.name}",
+                    action_std=std,
+                    **common,
                 )
         total = sum(p["episodes"] for p in parts.values())
         succ = sum(p["success_rate"] * p["episodes"] for p in parts.values()) / max(total, 1)

@@ -140,6 +140,8 @@ def rollout(
     check_every: int = CHECK_EVERY,
     progress: Progress | None = None,
     desc: str = "push",
+    action_std: torch.Tensor | None = None,
+    action_seed: int = 0,
 ) -> Rollout:
     """Reset `env`, call `setup(env)` (scripted worlds), run `planner` for at most `steps` steps.
 
@@ -149,6 +151,8 @@ def rollout(
     record_states: also record qpos and contacts every step (traces; (S + 1) * n * nq floats).
     hold_steps: a world also finishes this many steps after it first entered the success band.
     watch: only the first `watch` worlds need to finish for the early exit (the others are unused).
+    action_std: (num_actions,) sample actions ~ N(planner mean, action_std^2) as PPO does in training
+    (a diagnostic of the mean action, `push.action_std_of`; default the mean itself), seeded `action_seed`.
     """
     if steps < 1:
         raise ValueError(f"helom/eval/push_rollout.py rollout: steps must be >= 1, got {steps}")
@@ -210,11 +214,17 @@ def rollout(
         finished = torch.zeros(n, dtype=torch.bool, device=dev)
         first_reach = torch.full((n,), -1, dtype=torch.int64, device=dev)
         run = 0
+        noise = None
+        if action_std is not None:
+            noise = torch.Generator(device=dev).manual_seed(int(action_seed))
+            action_std = action_std.to(dev)
         loop: Iterable = range(steps)
         if progress is not None:
             loop = progress(loop, steps, desc)
         for i in loop:
             actions = planner.module(obs, obs[:, None])
+            if noise is not None:
+                actions = actions + action_std * torch.randn(actions.shape, generator=noise, device=dev)
             _goal_error(env, qpos_t, b["distance"][i], b["yaw_error"][i])
             obs_d, _, done, _ = env.step(actions)
             obs = obs_d["policy"]

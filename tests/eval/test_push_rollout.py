@@ -285,3 +285,32 @@ def test_timeout_goal_error_tells_near_misses_from_far_ones():
     assert out["final_yaw_error_deg_median"] == pytest.approx(6.0)
     ep.outcome[:] = OUTCOME_SUCCESS
     assert timeout_goal_error(ep, band) is None
+
+
+def test_sampled_actions_follow_the_checkpoint_noise_and_are_named(tmp_path):
+    # --action-std-from: the planner's actions sampled around its mean with the training checkpoint's
+    # std (a diagnostic of the mean action); the rows say so, a zero std gives the mean's own episodes
+    import math
+
+    from helom.eval.push import action_std_of, evaluate
+
+    light = REPO_ROOT / "assets/checkpoints/planner_tilt_penalty/model_light.pt"  # a committed light one
+    std = action_std_of(light, 9)
+    assert std.shape == (9,) and bool((std > 0).all()) and bool((std < 1).all())
+    with pytest.raises(ValueError, match="the planner 5 actions"):
+        action_std_of(light, 5)
+    torch.save(
+        {"alg": {"actor_critic": {"actor.log_std": torch.full((9,), -math.inf)}}}, tmp_path / "zero.pt"
+    )
+    torch.save({"config": {}}, tmp_path / "none.pt")
+    with pytest.raises(ValueError, match="none.pt: not a training checkpoint"):
+        action_std_of(tmp_path / "none.pt", 9)
+    kw = dict(episodes=2, device="cpu", episode_seconds=0.4)
+    mean = evaluate({"helom": PLANNER}, CONTROLLER, **kw)
+    zero = evaluate({"helom": PLANNER}, CONTROLLER, action_std_from=tmp_path / "zero.pt", **kw)
+    row = zero["table_i"]["helom"]
+    assert row["method"] == "HeLoM, sampled actions" and row["action_std"] == [0.0] * 9
+    assert zero["config"]["action_std_from"] == str(tmp_path / "zero.pt")
+    assert row["goal_error"] == mean["table_i"]["helom"]["goal_error"]
+    sampled = evaluate({"helom": PLANNER}, CONTROLLER, action_std_from=light, **kw)
+    assert sampled["table_i"]["helom"]["goal_error"] != mean["table_i"]["helom"]["goal_error"]
