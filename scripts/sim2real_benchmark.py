@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.benchmark import HELDOUT_SEEDS  # noqa: E402
 from helom.sim2real.benchmark_score import load, rescore_case, run_case, summary_md  # noqa: E402
-from helom.sim2real.workflow import Options  # noqa: E402
+from helom.sim2real.workflow import OptionError, Options, check_options  # noqa: E402
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -52,7 +52,20 @@ def main(argv: list[str] | None = None) -> int:
         help="the selection's pair step (docs/sim2real/README.md section 2; 0: off): a round with "
         "no passing single tries every pair of its this many best singles",
     )
+    d = Options()
+    ap.add_argument(
+        "--segment", type=float, default=d.segment, help="fitting segment length, s (default: per case)"
+    )
+    ap.add_argument(
+        "--max-segments", type=int, default=d.max_segments, help="most fit (and validation) segments"
+    )
     a = ap.parse_args(argv)
+    opts = Options(plots=False, pair_top=a.pair_top, segment=a.segment, max_segments=a.max_segments)
+    try:
+        check_options(opts)
+    except OptionError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     seeds = parse_seeds(a.seeds)
     held = set(seeds) <= set(HELDOUT_SEEDS)
     if not held and set(seeds) & set(HELDOUT_SEEDS):
@@ -81,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in seeds:
             if s in done:
                 continue
-            r = run_case(s, work, Options(plots=False, pair_top=a.pair_top), keep=a.keep)
+            r = run_case(s, work, opts, keep=a.keep)
             with res_path.open("a") as f:
                 f.write(json.dumps(r) + "\n")
             err = f" {r['error']}" if "error" in r else ""
@@ -98,6 +111,12 @@ def main(argv: list[str] | None = None) -> int:
         else f"Tuning seeds {a.seeds}."
     )
     cmd = f"python scripts/sim2real_benchmark.py --seeds {a.seeds} --out {a.out}"
+    for flag, value, default in (
+        ("--pair-top", a.pair_top, d.pair_top),
+        ("--segment", a.segment, d.segment),
+        ("--max-segments", a.max_segments, d.max_segments),
+    ):
+        cmd += f" {flag} {value}" if value != default else ""
     note += f" {len(results)} of {len(seeds)} cases run. Command: `{cmd}`."
     (a.out / "README.md").write_text(summary_md(results, "Sim-to-real benchmark", note))
     return 0

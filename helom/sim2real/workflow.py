@@ -115,6 +115,14 @@ def check_options(opts: Options) -> None:
     w = opts.window
     if isinstance(w, bool) or not isinstance(w, int | float) or not np.isfinite(w) or w <= 0:
         raise OptionError("window", w, "expected a positive number of seconds")
+    seg = opts.segment
+    if seg is not None and (
+        isinstance(seg, bool) or not isinstance(seg, int | float) or not np.isfinite(seg) or seg <= 0
+    ):
+        raise OptionError("segment", seg, "expected a positive number of seconds (or None: per recording)")
+    n = opts.max_segments
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise OptionError("max_segments", n, "expected a positive whole number")
     for name in ("alpha", "screen_alpha"):
         v = getattr(opts, name)
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 1:

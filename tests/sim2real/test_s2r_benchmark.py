@@ -227,3 +227,29 @@ def test_score_finds_a_shared_parameter_under_its_owner():
     rep["effects"] = [{"name": "backlash", "params": {"width": {"j0": 0.048}}}]
     with pytest.raises(KeyError, match="backlash.rotor_inertia is in neither"):
         score(case, rep)
+
+
+def test_benchmark_script_passes_segment_options_and_records_them(tmp_path, monkeypatch):
+    # --segment / --max-segments reach the workflow's Options (checked before anything runs) and the
+    # README's command line names them
+    import sys
+
+    from helom import REPO_ROOT
+
+    sys.path.insert(0, str(REPO_ROOT))
+    from scripts import sim2real_benchmark as sb
+
+    seen = []
+
+    def fake_run_case(seed, work, opts, keep=False):
+        seen.append((opts.segment, opts.max_segments, opts.plots))
+        return {"seed": seed, "family": "pendulum", "truth": [], "named": [], "exact": True, "seconds": 0.0}
+
+    monkeypatch.setattr(sb, "run_case", fake_run_case)
+    monkeypatch.setattr(sb, "summary_md", lambda results, title, note: note)
+    out = tmp_path / "o"
+    assert sb.main(["--seeds", "3", "--out", str(out), "--segment", "0.25", "--max-segments", "64"]) == 0
+    assert seen == [(0.25, 64, False)]
+    assert "--segment 0.25 --max-segments 64" in (out / "README.md").read_text()
+    assert sb.main(["--seeds", "3", "--out", str(tmp_path / "bad"), "--max-segments", "0"]) == 2
+    assert not (tmp_path / "bad").exists()

@@ -106,9 +106,11 @@ def test_bad_window_raises_naming_it(bench_case, tmp_path, bad):
         (dict(alpha=0.0), r"option alpha \(--alpha\) = 0.0: expected a significance level"),
         (dict(screen_alpha=1.5), r"option screen_alpha \(--screen-alpha\) = 1.5: expected"),
         (dict(alpha=0.05, screen_alpha=0.01), r"option screen_alpha .*below alpha 0.05"),
+        (dict(segment=-0.25), r"option segment \(--segment\) = -0.25: expected a positive"),
+        (dict(max_segments=0), r"option max_segments \(--max-segments\) = 0: expected a positive whole"),
     ],
 )
-def test_bad_significance_levels_raise_naming_them(bench_case, tmp_path, kw, match):
+def test_bad_levels_and_segments_raise_naming_them(bench_case, tmp_path, kw, match):
     train, test = bench_case
     with pytest.raises(OptionError, match=match):
         run_workflow(train, tmp_path / "out", test, Options(plots=False, **kw), **QUIET)
