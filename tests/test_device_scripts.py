@@ -311,12 +311,18 @@ def test_planners_sh_continues_a_planner_on_the_controller_it_was_trained_on(tmp
     assert "controller for the planners: assets/checkpoints/ctrl_b/export/policy.pt" in r.stdout, r.stdout
 
 
-def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it_by_name(tmp_path):
+def _variant_tree(tmp_path, parent: str, light: bytes):
+    """A stubbed planners.sh tree with a controller and the committed light checkpoint of `parent`."""
     out = _stub_device_tree(tmp_path, "planners.sh")
     _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)
-    helom = tmp_path / "assets/checkpoints/planner"
-    helom.mkdir(parents=True)
-    (helom / "model_light.pt").write_bytes(b"helom")
+    folder = tmp_path / "assets/checkpoints" / parent
+    folder.mkdir(parents=True)
+    (folder / "model_light.pt").write_bytes(light)
+    return out, folder
+
+
+def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it_by_name(tmp_path):
+    out, helom = _variant_tree(tmp_path, "planner", b"helom")
     # the evaluation records its arguments (one line per call)
     (tmp_path / "scripts/eval_push.py").write_text(
         "import os, sys\nopen(os.environ['OUT'] + '/eval_args', 'a').write(repr(sys.argv[1:]) + '\\n')\n"
@@ -357,11 +363,7 @@ def test_planners_sh_starts_the_tilt_penalty_variant_from_helom_and_evaluates_it
 
 
 def test_planners_sh_fine_tunes_the_variant_without_entropy_bonus_from_it_with_snapshots(tmp_path):
-    out = _stub_device_tree(tmp_path, "planners.sh")
-    _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)
-    parent = tmp_path / "assets/checkpoints/planner_tilt_penalty"
-    parent.mkdir(parents=True)
-    (parent / "model_light.pt").write_bytes(b"tilt 3280")
+    out, _ = _variant_tree(tmp_path, "planner_tilt_penalty", b"tilt 3280")
     env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "EVAL": "0"}
     env.update(PLANNERS="planner_tilt_penalty_no_entropy_bonus", SNAPSHOTS="1")
     cmd = ["bash", "scripts/device/planners.sh"]
