@@ -26,6 +26,8 @@ import shutil
 import sys
 from pathlib import Path
 
+import torch
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.eval.push import TABLE_I, VALIDATION_SEED  # noqa: E402
@@ -112,19 +114,16 @@ def main(argv: list[str] | None = None) -> dict:
         sys.exit(f"error: {e}")
     if not dirs:
         sys.exit(f"error: {a.snapshots}: no snapshot at a multiple of --every {a.every}")
-    import torch
-
-    torch.set_grad_enabled(False)
     a.out.mkdir(parents=True, exist_ok=True)
     want, points = settings(a), []
     for d in dirs:
         info = json.loads((d / "snapshot.json").read_text())
         out = a.out / f"eval_{d.name}.json"
         res = json.loads(out.read_text()) if out.is_file() else None
-        if (
-            res is None or res.get("settings") != want
-        ):  # resumable: a finished snapshot is not evaluated again
-            res = evaluate_snapshot(d / "policy.pt", a)
+        # resumable: a finished snapshot is not evaluated again
+        if res is None or res.get("settings") != want:
+            with torch.inference_mode():  # not torch.set_grad_enabled(False): main() runs inside tests too
+                res = evaluate_snapshot(d / "policy.pt", a)
             out.write_text(json.dumps(res, indent=2) + "\n")
         points.append(point(info, res))
         pt = points[-1]

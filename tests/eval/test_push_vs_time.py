@@ -86,3 +86,15 @@ def test_refuses_reported_seeds_and_empty_selections(tmp_path, extra, match):
     with pytest.raises(SystemExit, match=match):
         pvt.main([str(tmp_path / "s"), "--out", str(tmp_path / "o"), *extra])
     assert not (tmp_path / "o").exists()
+
+
+def test_leaves_autograd_as_it_found_it(tmp_path):
+    # it ran with torch.set_grad_enabled(False) once, and every later test in the process that trains failed
+    import torch
+
+    pvt = _script("push_vs_time")
+    _snapshots(tmp_path / "s", (50,))
+    pvt.main(
+        [str(tmp_path / "s"), "--out", str(tmp_path / "o"), "--episodes", "1", "--episode-seconds", "0.05"]
+    )
+    assert torch.is_grad_enabled()
