@@ -30,7 +30,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from helom.eval.push import TABLE_I, VALIDATION_SEED  # noqa: E402
+from helom.eval.push import REPORTED_SEEDS, TABLE_I, VALIDATION_SEED  # noqa: E402
 from helom.train.loop import snapshot_dirs  # noqa: E402
 
 FORMAT = 1
@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> dict:
     a = p.parse_args(argv)
     if a.episodes < 1 or a.every < 1:
         sys.exit("error: --episodes and --every must be >= 1")
-    if a.seed in (2024, 2025, 2026):
+    if a.seed in REPORTED_SEEDS:
         sys.exit(f"error: --seed {a.seed} is one of the seeds Table I reports: pick snapshots on another")
     try:
         dirs = [d for d in snapshot_dirs(a.snapshots) if int(d.name.split("_", 1)[1]) % a.every == 0]

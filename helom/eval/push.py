@@ -52,7 +52,9 @@ README says what changed and why): Table I lists each below the paper's rows whe
 there, with no paper value."""
 
 TEST_SEED = 2024
-"""Table I's episodes (scripts/eval_push.py --seed; 2025 and 2026 are the other reported seeds)."""
+"""Table I's episodes (scripts/eval_push.py --seed)."""
+REPORTED_SEEDS = (TEST_SEED, 2025, 2026)
+"""The seeds whose Table I passes the checkpoint READMEs report."""
 VALIDATION_SEED = 7
 """The episodes that choose among a run's policy snapshots (scripts/push_vs_time.py), never one of the
 reported seeds: a snapshot picked on Table I's own episodes would carry its luck into the table."""
