@@ -59,8 +59,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--max-segments", type=int, default=d.max_segments, help="most fit (and validation) segments"
     )
+    ap.add_argument("--val-split", type=int, default=d.val_split, help="parts per validation segment")
     a = ap.parse_args(argv)
-    opts = Options(plots=False, pair_top=a.pair_top, segment=a.segment, max_segments=a.max_segments)
+    opts = Options(
+        plots=False,
+        pair_top=a.pair_top,
+        segment=a.segment,
+        max_segments=a.max_segments,
+        val_split=a.val_split,
+    )
     try:
         check_options(opts)
     except OptionError as e:
@@ -115,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         ("--pair-top", a.pair_top, d.pair_top),
         ("--segment", a.segment, d.segment),
         ("--max-segments", a.max_segments, d.max_segments),
+        ("--val-split", a.val_split, d.val_split),
     ):
         cmd += f" {flag} {value}" if value != default else ""
     note += f" {len(results)} of {len(seeds)} cases run. Command: `{cmd}`."

@@ -120,6 +120,23 @@ def _spread(segs: list, n: int) -> list:
     return [segs[int(i)] for i in np.linspace(0, len(segs) - 1, n).round().astype(int)]
 
 
+def split_segments(segs: list[Segment], parts: int) -> list[Segment]:
+    """Each segment as `parts` consecutive parts of (nearly) equal length, each replayed from its own
+    measured start: a validation segment scored as several gives the paired tests more pairs where an
+    effect acts on a few stretches of the recordings (a torque limit that binds on some), while the
+    fits keep their segment length (shorter fit segments identify parameters worse: 0.25 s fit
+    segments lost load friction on tuning seed 39, docs/sim2real/README.md section 3)."""
+    if parts <= 1:
+        return segs
+    out = []
+    for s in segs:
+        edges = np.linspace(s.i0, s.i1, parts + 1).round().astype(int)
+        out += [
+            Segment(s.rec, int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b - a >= 2
+        ]
+    return out
+
+
 def _no_effects() -> FitResult:
     """The nominal model as a fitted set: where forward selection starts (or resumes from nothing)."""
     return FitResult((), {}, np.nan, 0, [])
@@ -136,7 +153,8 @@ class Selector:
         self.seg_len = opts.segment or auto_segment(self.scales)
         segs = data.segments(self.ids, self.seg_len)
         self.fit_s = _spread([s for k, s in enumerate(segs) if k % 2 == 0], opts.max_segments)
-        self.val_s = _spread([s for k, s in enumerate(segs) if k % 2 == 1], opts.max_segments)
+        val = _spread([s for k, s in enumerate(segs) if k % 2 == 1], opts.max_segments)
+        self.val_s = split_segments(val, opts.val_split)
         if len(self.val_s) < 3:
             raise ValueError(
                 f"only {len(self.val_s)} validation segments of {self.seg_len:.2g} s: "
@@ -409,7 +427,8 @@ class Selector:
             tr = [i for i in self.ids if labels[i] != g]
             te = [i for i in self.ids if labels[i] == g]
             pf = self.engine.problem(_spread(data.segments(tr, self.seg_len), o.max_segments), o.burn_in)
-            pv = self.engine.problem(_spread(data.segments(te, self.seg_len), o.max_segments), o.burn_in)
+            held = split_segments(_spread(data.segments(te, self.seg_len), o.max_segments), o.val_split)
+            pv = self.engine.problem(held, o.burn_in)
             pf.eps2 = pv.eps2 = self.eps2
             folds.append((g, pf, pv))
         cache: dict[tuple[str, ...], np.ndarray] = {}

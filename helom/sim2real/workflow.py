@@ -52,6 +52,9 @@ class Options:
     """Candidates of a round (by penalised screening objective) refined by a full fit."""
     max_segments: int = 32
     """At most this many fit and as many validation segments (evenly spread over the recordings)."""
+    val_split: int = 1
+    """Score each validation segment (and each held-out operating point's) as this many consecutive
+    parts, each replayed from its measured start (`selection.split_segments`); the fits keep `segment`."""
     lr: float = 0.2
     """Adam step on log parameters."""
     max_effects: int = 4
@@ -120,9 +123,10 @@ def check_options(opts: Options) -> None:
         isinstance(seg, bool) or not isinstance(seg, int | float) or not np.isfinite(seg) or seg <= 0
     ):
         raise OptionError("segment", seg, "expected a positive number of seconds (or None: per recording)")
-    n = opts.max_segments
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise OptionError("max_segments", n, "expected a positive whole number")
+    for name in ("max_segments", "val_split"):
+        n = getattr(opts, name)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise OptionError(name, n, "expected a positive whole number")
     for name in ("alpha", "screen_alpha"):
         v = getattr(opts, name)
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 1:

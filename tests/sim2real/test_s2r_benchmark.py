@@ -252,4 +252,17 @@ def test_benchmark_script_passes_segment_options_and_records_them(tmp_path, monk
     assert seen == [(0.25, 64, False)]
     assert "--segment 0.25 --max-segments 64" in (out / "README.md").read_text()
     assert sb.main(["--seeds", "3", "--out", str(tmp_path / "bad"), "--max-segments", "0"]) == 2
+    assert sb.main(["--seeds", "3", "--out", str(tmp_path / "bad"), "--val-split", "0"]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_validation_segments_split_into_parts_that_cover_them():
+    from helom.sim2real.dataset import Segment
+    from helom.sim2real.selection import split_segments
+
+    segs = [Segment(0, 10, 61), Segment(1, 0, 50)]
+    assert split_segments(segs, 1) == segs
+    parts = split_segments(segs, 2)
+    assert parts == [Segment(0, 10, 36), Segment(0, 36, 61), Segment(1, 0, 25), Segment(1, 25, 50)]
+    three = split_segments([Segment(2, 0, 4)], 3)  # parts shorter than 2 samples are dropped
+    assert three == [Segment(2, 1, 3)]
