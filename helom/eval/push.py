@@ -388,8 +388,10 @@ def evaluate_episodes(
 def action_std_of(checkpoint: Path, num_actions: int) -> torch.Tensor:
     """The action noise std of a training checkpoint (model_<it>.pt or model_light.pt: the actor's
     state-independent log-std, what PPO samples with); ValueError naming the file when it holds none
-    or one of another size."""
-    ck = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
+    or one of another size (checkpoint_io.CheckpointError, a ValueError, when it is no checkpoint)."""
+    from helom.rl.checkpoint_io import load_checkpoint
+
+    ck = load_checkpoint(checkpoint, "a training checkpoint (model_<it>.pt or model_light.pt)")
     try:
         log_std = ck["alg"]["actor_critic"]["actor.log_std"]
     except (KeyError, TypeError):
@@ -477,15 +479,14 @@ def evaluate(
         "episode_seconds": episode_seconds,
         "friction_combine": friction_combine,
     }
+    helom_kw = {**common, "action_std": std}  # the "helom" planner's tests: sampled with --action-std-from
     print(f"Table I: {episodes} episodes per method on {device}")
     for key, (name, p_sr, p_t) in TABLE_I.items():
         if key not in policies:
             continue
         name = (label or name) if key == "helom" else name
-        sampled = std if key == "helom" else None
-        res = evaluate_episodes(
-            planners[key], controllers[key], episodes, label=name, action_std=sampled, **common
-        )
+        kw = helom_kw if key == "helom" else common
+        res = evaluate_episodes(planners[key], controllers[key], episodes, label=name, **kw)
         results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
         save(results, False)
 
@@ -494,7 +495,7 @@ def evaluate(
     if disturb:
         print("Robustness: mid-push disturbance (Fig. 5)")
         res = evaluate_episodes(
-            helom, controller, episodes, disturb=True, label=f"{hl}, disturbed", action_std=std, **common
+            helom, controller, episodes, disturb=True, label=f"{hl}, disturbed", **helom_kw
         )
         results["disturb"] = {**res, "disturbance": DISTURB}
         save(results, False)
@@ -504,9 +505,7 @@ def evaluate(
     for kind in ood:
         if kind != "irregular":
             r = OOD_RANGES[kind]
-            res = evaluate_episodes(
-                helom, controller, episodes, objects=r, label=f"{hl}, {kind}", action_std=std, **common
-            )
+            res = evaluate_episodes(helom, controller, episodes, objects=r, label=f"{hl}, {kind}", **helom_kw)
             results["ood"][kind] = {**res, "ranges": dataclasses.asdict(r)}
             save(results, False)
             continue
@@ -516,13 +515,7 @@ def evaluate(
         for folder, k in zip(folders, per, strict=True):
             if k > 0:
                 parts[folder.name] = evaluate_episodes(
-                    helom,
-                    controller,
-                    k,
-                    irregular=folder,
-                    label=f"{hl}, irregular {folder.name}",
-                    action_std=std,
-                    **common,
+                    helom, controller, k, irregular=folder, label=f"{hl}, irregular {folder.name}", **helom_kw
                 )
         total = sum(p["episodes"] for p in parts.values())
         succ = sum(p["success_rate"] * p["episodes"] for p in parts.values()) / max(total, 1)
