@@ -78,6 +78,7 @@ def test_picks_the_best_validation_score_and_resumes(tmp_path, monkeypatch):
     [
         (["--seed", "2024"], "one of the seeds Table I reports"),
         (["--every", "7"], "no snapshot at a multiple"),
+        (["--episodes", "0"], "--episodes and --every must be >= 1"),
     ],
 )
 def test_refuses_reported_seeds_and_empty_selections(tmp_path, extra, match):
