@@ -60,6 +60,12 @@ def main(argv: list[str] | None = None) -> int:
         "--max-segments", type=int, default=d.max_segments, help="most fit (and validation) segments"
     )
     ap.add_argument("--val-split", type=int, default=d.val_split, help="parts per validation segment")
+    ap.add_argument(
+        "--final-refit",
+        action=argparse.BooleanOptionalAction,
+        default=d.final_refit,
+        help="refit the named set on every training segment (Options.final_refit)",
+    )
     a = ap.parse_args(argv)
     opts = Options(
         plots=False,
@@ -67,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         segment=a.segment,
         max_segments=a.max_segments,
         val_split=a.val_split,
+        final_refit=a.final_refit,
     )
     try:
         check_options(opts)
@@ -125,6 +132,8 @@ def main(argv: list[str] | None = None) -> int:
         ("--val-split", a.val_split, d.val_split),
     ):
         cmd += f" {flag} {value}" if value != default else ""
+    if a.final_refit != d.final_refit:
+        cmd += " --final-refit" if a.final_refit else " --no-final-refit"
     note += f" {len(results)} of {len(seeds)} cases run. Command: `{cmd}`."
     (a.out / "README.md").write_text(summary_md(results, "Sim-to-real benchmark", note))
     return 0

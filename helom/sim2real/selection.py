@@ -154,6 +154,7 @@ class Selector:
         segs = data.segments(self.ids, self.seg_len)
         self.fit_s = _spread([s for k, s in enumerate(segs) if k % 2 == 0], opts.max_segments)
         val = _spread([s for k, s in enumerate(segs) if k % 2 == 1], opts.max_segments)
+        self.val_whole = val
         self.val_s = split_segments(val, opts.val_split)
         if len(self.val_s) < 3:
             raise ValueError(
@@ -527,6 +528,9 @@ class Selector:
             points["tests"] += more.get("tests", [])
             points["kept"] = more.get("kept", list(current))
         val_final = float(self.gm(self.engine.refine(self.pv, [cur_cfg])[0])[0]) if current else val_nominal
+        refit = self.final_refit(current, cur_cfg) if current and o.final_refit else None
+        if refit is not None and refit["kept"]:
+            cur_cfg, self.cur_long = refit["config"], refit["long_after"]
         # of the error above eps2: measured of the whole score, a perfect model would explain at most
         # 1 - eps2 / val_nominal, 50 % of a gap at twice the noise floor (docs/sim2real/README.md, 3.)
         excess = val_nominal - self.eps2
@@ -541,4 +545,24 @@ class Selector:
             "explained": explained,
             "explains_well": explains_well,
             "operating_points": points,
+            "final_refit": None if refit is None else {k: v for k, v in refit.items() if k != "config"},
         }
+
+    def final_refit(self, effects: tuple[str, ...], cfg: Config) -> dict:
+        """The named set refitted on the fit and the (whole) validation segments together, from
+        `cfg`; kept only if its whole-recording replays of the training data are no worse than
+        `cfg`'s (the check every selection step passes). The decision stays the held-out one: the
+        validation score reported (val_final) is the selected fit's."""
+        o = self.opts
+        problem = self.engine.problem(self.fit_s + self.val_whole, o.burn_in)
+        problem.eps2 = self.eps2
+        r = self.engine.fit(
+            problem, [(effects, copy_config(cfg))], self.scales, iters=o.iters, lr=o.lr, keep=1, fresh=False
+        )[0]
+        before, after = self.long_mse(cfg), self.long_mse(r.config)
+        kept = bool(np.isfinite(after) and (after <= before or self.long_tol == np.inf))
+        self.log(
+            f"final refit of {list(effects)} on every training segment: whole-recording MSE "
+            f"{before:.3g} -> {after:.3g} ({'kept' if kept else 'not kept'})"
+        )
+        return {"config": r.config, "kept": kept, "long_before": before, "long_after": after}

@@ -55,6 +55,11 @@ class Options:
     val_split: int = 1
     """Score each validation segment (and each held-out operating point's) as this many consecutive
     parts, each replayed from its measured start (`selection.split_segments`); the fits keep `segment`."""
+    final_refit: bool = False
+    """Refit the named set on every training segment (the fit and the validation segments),
+    warm-started from its selection fit, and keep the refit if its whole-recording replays of the
+    training data are no worse (selection.Selector.final_refit): selection decides on held-out
+    segments; the parameters it reports need not come from half of the data."""
     lr: float = 0.2
     """Adam step on log parameters."""
     max_effects: int = 4
@@ -291,6 +296,7 @@ def run_workflow(
             "segment_length": sel.seg_len,
             "train_long_rmse_nominal": float(np.sqrt(sel.long_nominal)),
             "train_long_rmse_final": float(np.sqrt(sel.cur_long)),
+            "final_refit": res["final_refit"],
         },
         "operating_points": res["operating_points"],
         "candidates": candidates,

@@ -18,8 +18,8 @@ from helom.sim2real.selection import Selector
 class Scripted(Selector):
     """A Selector whose forward selection and held-out-point test follow a script."""
 
-    def __init__(self, forwards, keeps, resume=True):
-        self.opts = SimpleNamespace(resume=resume, explain_min=0.5)
+    def __init__(self, forwards, keeps, resume=True, final_refit=False):
+        self.opts = SimpleNamespace(resume=resume, explain_min=0.5, final_refit=final_refit)
         self.eps2 = 0.01  # the noise floor's square: the score of a perfect model
         self.log = lambda *a: None
         self.forwards, self.keeps = list(forwards), dict(keeps)
@@ -109,3 +109,43 @@ def test_the_explained_share_is_of_the_error_above_the_noise_floor():
     sel.eps2, sel.gm = 0.5, lambda sse: np.array([0.8])  # 40 % of the excess: not named
     res = sel.run()
     assert abs(res["explained"] - 0.4) < 1e-12 and res["named"] == [] and not res["explains_well"]
+
+
+class Refitting(Scripted):
+    """A Scripted selection whose final refit (Options.final_refit) fits `refit_value` with
+    whole-recording training MSE `long_after` (the selected fit's: 1.0)."""
+
+    def __init__(self, refit_value, long_after):
+        super().__init__(forwards=[("delay",)], keeps={}, final_refit=True)
+        self.opts.burn_in, self.opts.iters, self.opts.lr = 0.05, 80, 0.2
+        self.fit_s, self.val_whole, self.scales, self.long_tol = ["f0", "f1"], ["v0"], None, 0.0
+        self.fit_calls = []
+
+        def fit(problem, starts, scales, **kw):
+            self.fit_calls.append((problem, starts, kw))
+            cfg = {"j0": {"delay": {"tau": refit_value}}}
+            return [FitResult(("delay",), cfg, 0.0, 1, [])]
+
+        self.engine.problem = lambda segs, burn_in: SimpleNamespace(segs=list(segs), eps2=None)
+        self.engine.fit = fit
+        self.long_mse = lambda cfg: long_after if cfg["j0"]["delay"] else 1.0
+
+
+def test_the_final_refit_fits_every_training_segment_and_is_kept_only_if_no_worse():
+    sel = Refitting(refit_value=0.02, long_after=0.5)
+    res = sel.run()
+    ((problem, starts, kw),) = sel.fit_calls
+    # one warm-started fit of the named set on the fit and the whole validation segments
+    assert problem.segs == ["f0", "f1", "v0"] and problem.eps2 == sel.eps2
+    assert starts == [(("delay",), {"j0": {"delay": {}}})] and kw["fresh"] is False
+    assert res["named"] == ["delay"] and res["config"] == {"j0": {"delay": {"tau": 0.02}}}
+    assert res["final_refit"] == {"kept": True, "long_before": 1.0, "long_after": 0.5}
+    assert sel.cur_long == 0.5
+    # a refit that replays the training recordings worse is not kept
+    sel = Refitting(refit_value=0.02, long_after=2.0)
+    res = sel.run()
+    assert res["config"] == {"j0": {"delay": {}}} and res["final_refit"]["kept"] is False
+    # off (the default): no refit
+    sel = Scripted(forwards=[("delay",)], keeps={})
+    sel.engine.fit = None
+    assert sel.run()["final_refit"] is None
