@@ -26,7 +26,8 @@ seed_from_parent() {
     src=$(ls -t "${RUNS_ROOT:-/tmp/runs}/$parent"/model_*.pt 2>/dev/null | head -1)
     [ -n "$src" ] || src=${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt
     if [ ! -f "$src" ]; then
-      echo "$what: $v fine-tunes $parent, which has no checkpoint here or committed: train $parent first"; exit 2
+      echo "$what: $v fine-tunes $parent, which has no checkpoint here or committed: train $parent first" \
+        "(or restore its light checkpoint from git history: assets/checkpoints/$parent/README.md)"; exit 2
     fi
     mkdir -p "$seed" && cp "$src" "$seed/model_light.pt" && echo "$v: starts from $src"
   fi

@@ -294,7 +294,7 @@ def test_sampled_actions_follow_the_checkpoint_noise_and_are_named(tmp_path):
 
     from helom.eval.push import action_std_of, evaluate
 
-    light = REPO_ROOT / "assets/checkpoints/planner_tilt_penalty/model_light.pt"  # a committed light one
+    light = REPO_ROOT / "assets/checkpoints/planner_tilt_penalty_no_entropy_bonus/model_light.pt"  # committed
     std = action_std_of(light, 9)
     assert std.shape == (9,) and bool((std > 0).all()) and bool((std < 1).all())
     with pytest.raises(ValueError, match="the planner 5 actions"):
