@@ -133,6 +133,7 @@ def score(case: Case, rep: dict) -> dict:
     before, after = hl["gap_before"], hl["gap_after"]
     params = []
     cfg = {e["name"]: e["params"] for e in rep["effects"]}
+    unbound = rep.get("unbound_limits") or {}  # limits.py: what the report gives as a lower bound
     for j, effs in case.effects.items():
         for e, ps in effs.items():
             if e not in cfg:
@@ -156,6 +157,9 @@ def score(case: Case, rep: dict) -> dict:
                         "rel_error": abs(fitted - truth) / max(abs(truth), 1e-12),
                     }
                 )
+                if e == "torque_limit" and j in unbound:
+                    bound = unbound[j]["largest_torque"]
+                    params[-1].update(lower_bound=bound, bound_holds=bool(truth >= (1 - PARAM_TOL) * bound))
     win = rep.get("windowed") or {}
     wb, wa = win.get("gap_before"), win.get("gap_after")
     return dict(
@@ -243,6 +247,10 @@ def targets(results: list[dict]) -> dict:
         "clean_named_nothing": sum(not r["named"] for r in clean),
         "params": len(params),
         "params_within_10pct": sum(p["rel_error"] <= PARAM_TOL for p in params),
+        # misses the report gives as a lower bound (a limit that never binds in training), the bound held
+        "params_missed_bound_holds": sum(
+            p["rel_error"] > PARAM_TOL and p.get("bound_holds", False) for p in params
+        ),
         # one fitted value per case, effect and parameter where joints share it (whole-robot logs: joints
         # with identical actuators share their parameters, which the per-joint count repeats 4-6 times)
         "params_distinct": len(distinct := _distinct(results)),
@@ -291,7 +299,14 @@ def summary_md(results: list[dict], title: str, seeds_note: str) -> str:
         f"{ok(tg['params_within_10pct'] == tg['params'])} |",
         "",
         "Parameters counted once where joints share them (whole-robot logs): "
-        f"{tg['params_distinct_within_10pct']} / {tg['params_distinct']} within 10 %.",
+        f"{tg['params_distinct_within_10pct']} / {tg['params_distinct']} within 10 %."
+        + (
+            f" Of the misses, {tg['params_missed_bound_holds']} are torque limits that never bind in the "
+            "training replays, which the report gives as a lower bound (helom/sim2real/limits.py) that the "
+            "truth meets (within 10 %)."
+            if any("lower_bound" in p for r in results for p in r.get("params", []))
+            else ""  # results scored before limits.py: they hold no bounds to count
+        ),
         "",
     ]
     oc = ", ".join(f"{o} {n}" for o, n in tg["outcomes"].items())

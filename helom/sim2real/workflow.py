@@ -25,6 +25,7 @@ import numpy as np
 from helom.sim2real import show
 from helom.sim2real.dataset import Dataset, Problem
 from helom.sim2real.fit import fit, refine
+from helom.sim2real.limits import unbound_limits, unbound_note
 from helom.sim2real.model_writer import write_actuator_params, write_updated_model
 from helom.sim2real.recording import load_recordings
 from helom.sim2real.regimes import coverage_notes
@@ -235,6 +236,16 @@ def run_workflow(
         log(f"note: {cover}")
         notes.append(cover)
     write_actuator_params(out_dir / "actuator_params.json", joint_names, final_cfg, written)
+    unbound = {}
+    # a limit fitted where the servo never saturates is a bound, not a value (limits.py); not checked on
+    # whole-robot logs (mjfit), whose joints of one actuator type share one limit
+    if "torque_limit" in named and engine.name != "mujoco":
+        whole = [HeldOut(r, 0, len(r.t)) for r in train]
+        sims = show.replay_all(models, whole, final_cfg)
+        unbound = unbound_limits(final_cfg, joint_names, sims, [r.t for r in train], opts.burn_in)
+        for jn, u in unbound.items():
+            log(f"note: {unbound_note(jn, u)}")
+            notes.append(unbound_note(jn, u))
 
     # -- show -------------------------------------------------------------------------------------
     meas = [h.rec.q[h.i0 : h.i1] for h in held]
@@ -273,6 +284,7 @@ def run_workflow(
         "heldout": [{"recording": str(h.rec.path), "samples": [h.i0, h.i1]} for h in held],
         "joint_names": joint_names,
         "effects": cfg_effects(final_cfg, named),
+        "unbound_limits": unbound,
         "heldout_gap": headline,
         "gap_before": gap_before,
         "gap_after": gap_after,
