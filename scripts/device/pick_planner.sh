@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # On the GPU machine, after `SNAPSHOTS=1 ... planners.sh` trained RUN (the same call, or a later one on
 # the warm machine): picks the policy to report on validation episodes, then measures Table I on it.
-#   1. candidates: the policy the call continued from (the committed export, at its ledger's last
-#      iteration), every STRIDE-th snapshot after it and the last snapshot;
+#   1. candidates: the committed export (what this machine's training continued from, at its ledger's
+#      last iteration), every STRIDE-th snapshot after it and the last snapshot;
 #   2. scripts/push_vs_time.py on them: the validation seed (7), with the Fig. 5 disturbance (the score
 #      is the mean of the undisturbed and disturbed success: a continued run can keep one and lose the
 #      other, assets/checkpoints/planner_tilt_penalty/continued_4080);
@@ -24,7 +24,7 @@ if ! ls -d "$snaps"/it_* > /dev/null 2>&1; then
 fi
 W=${PICK_ROOT:-/tmp}; P=$W/pick; rm -rf "$P"; mkdir -p "$P/candidates"
 pack() { tar -czf "$OUT/pick.tar.gz" -C "$W" pick; }
-# the starting policy as a candidate: did this call's training help? (its iteration: the ledger's last)
+# the committed policy as a candidate: did the training since help? (its iteration: the ledger's last)
 if [ -f "$start/export/policy.pt" ] && [ -f "$start/ledger.jsonl" ]; then
   it0=$(tail -1 "$start/ledger.jsonl" | python -c "import json, sys; e = json.load(sys.stdin); print(e['iteration_end'], e['env_steps_end'])")
   read -r it0 steps0 <<< "$it0"
