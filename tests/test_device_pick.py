@@ -28,7 +28,10 @@ def _tree(tmp_path, snapshots, committed=True):
     dev = tmp_path / "scripts/device"
     dev.mkdir(parents=True)
     (dev / "pick_planner.sh").write_text((ROOT / "scripts/device/pick_planner.sh").read_text())
-    (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
+    # a `python` that imports helom, as the real env.sh gives one (PYTHONPATH): the rows are named by it
+    (dev / "env.sh").write_text(
+        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
+    )
     (tmp_path / "scripts/push_vs_time.py").write_text(PVT_STUB)
     (tmp_path / "scripts/eval_push.py").write_text(EVAL_STUB)
     for it in snapshots:
@@ -48,7 +51,6 @@ def _tree(tmp_path, snapshots, committed=True):
     out = tmp_path / "out"
     out.mkdir()
     env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "PICK_ROOT": str(tmp_path)}
-    env["PATH"] = f"{Path(sys.executable).parent}:{os.environ['PATH']}"  # `python`: this one (helom's labels)
     return out, env
 
 
@@ -99,3 +101,11 @@ def test_without_snapshots_it_stops_and_without_a_committed_run_starts_at_the_fi
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "candidates: it_50 it_150 " in r.stdout, r.stdout + r.stderr
     assert len((out / "eval_args").read_text().splitlines()) == 1
+
+
+def test_run_label_names_helom_the_variants_and_else_the_folder():
+    from helom.eval.push import TABLE_I, VARIANTS, run_label
+
+    assert run_label("planner") == TABLE_I["helom"][0] == "HeLoM"
+    assert all(run_label(f"planner_{k}") == v for k, v in VARIANTS.items())
+    assert run_label("planner_no_smoothness") == "planner_no_smoothness"  # as eval_planner.sh's case did

@@ -170,7 +170,10 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
     dev.mkdir(parents=True)
     for name in ("controllers.sh", "seed_parent.sh"):
         (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
-    (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
+    # a `python` that imports helom, as the real env.sh gives one (PYTHONPATH): the rows are named by it
+    (dev / "env.sh").write_text(
+        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
+    )
     (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')  # records what would train
     parent = tmp_path / "assets/checkpoints/ctrl_axes"
     parent.mkdir(parents=True)
@@ -232,7 +235,10 @@ def _stub_device_tree(tmp_path, script):
     dev.mkdir(parents=True)
     for name in {script, "eval_planner.sh", "seed_parent.sh"}:  # what planners.sh runs and sources
         (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
-    (dev / "env.sh").write_text("save_warp_cache() { :; }\n")
+    # a `python` that imports helom, as the real env.sh gives one (PYTHONPATH): the rows are named by it
+    (dev / "env.sh").write_text(
+        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
+    )
     (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
     out = tmp_path / "out"
     out.mkdir()

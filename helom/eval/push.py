@@ -51,6 +51,16 @@ VARIANTS = {
 README says what changed and why): Table I lists each below the paper's rows when its checkpoint is
 there, with no paper value."""
 
+
+def run_label(run: str) -> str:
+    """Table I's name for the planner of run folder `run` (assets/checkpoints/<run>, /tmp/runs/<run>):
+    HeLoM for `planner`, a variant's for `planner_<variant>`, else the folder name. The GPU scripts'
+    evaluations name their rows with it (scripts/device/eval_planner.sh, pick_planner.sh)."""
+    if run == "planner":
+        return TABLE_I["helom"][0]
+    return VARIANTS.get(run.removeprefix("planner_"), run)
+
+
 TEST_SEED = 2024
 """Table I's episodes (scripts/eval_push.py --seed)."""
 REPORTED_SEEDS = (TEST_SEED, 2025, 2026)

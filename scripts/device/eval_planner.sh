@@ -14,12 +14,7 @@ R=${RUNS_ROOT:-/tmp/runs}
 run=${RUN:-planner}
 policy=$R/$run/export
 [ -f "$policy/policy.pt" ] || policy=assets/checkpoints/$run/export  # not trained on this machine
-case $run in
-  planner) label=HeLoM ;;
-  planner_tilt_penalty) label="HeLoM + tilt penalty" ;;
-  planner_tilt_penalty_no_entropy_bonus) label="HeLoM + tilt penalty, no entropy bonus" ;;
-  *) label=$run ;;
-esac
+label=$(python -c "from helom.eval.push import run_label; print(run_label('$run'))")
 abl=""
 for k in no_curriculum no_turn_reward no_phase_weights no_smoothness; do
   [ -f "$R/planner_$k/export/policy.pt" ] && abl="$abl $k=$R/planner_$k/export"

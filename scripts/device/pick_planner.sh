@@ -44,7 +44,7 @@ timeout "${PICK_S:-240}" python scripts/push_vs_time.py $P/candidates --out $P/p
   | tee $P/push_vs_time.log | grep -v "^\s*$" | tail -8
 pack
 [ -f $P/pvt/selected/policy.pt ] || { echo "pick_planner: no pick (push_vs_time.py did not finish)"; exit 1; }
-label=$(python -c "from helom.eval.push import VARIANTS; n = '$run'.removeprefix('planner_'); print(VARIANTS.get(n, 'HeLoM' if n == 'planner' else n))")
+label=$(python -c "from helom.eval.push import run_label; print(run_label('$run'))")
 ev=(python scripts/eval_push.py --policy $P/pvt/selected --label "$label" "${E[@]}")
 for k in $(seq 1 "${PASSES:-3}"); do
   extra=(); [ "$k" = 1 ] && extra=(--disturb)
