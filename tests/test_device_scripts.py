@@ -284,13 +284,14 @@ def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_
         and "--acnet-joints walking" in args[3]
     )
     env["PLANNERS"] = "planner planner_no_curriculum"
+    env["ITERATIONS"] = "330"  # the last call of an ablation stops at HeLoM's budget
     env.pop("ACNET")
     r = subprocess.run(
         ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     args = (out / "runs_args").read_text().splitlines()
     assert args[0::2] == ["planner", "planner_no_curriculum"] and "--num-envs 2048" in args[1]
-    assert "--no-curriculum" in args[3]
+    assert "--no-curriculum" in args[3] and "--iterations 330 " in args[3]
     env["PLANNERS"] = "planner planner_nope"
     r = subprocess.run(
         ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True

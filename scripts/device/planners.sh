@@ -57,7 +57,10 @@ echo "controller for the planners: $C"
 # docs/PERFORMANCE.md; the four ablations later, each with the same env-step budget as HeLoM's final run).
 planners=(${PLANNERS:-planner})
 envs=${NUM_ENVS:-$([ ${#planners[@]} -eq 1 ] && echo 16384 || echo 2048)}
-common="--stage planner --controller $C --num-envs $envs --iterations 100000 --seed ${SEED:-1}"
+# ITERATIONS: at most this many iterations this call (MINUTES stops it first when shorter), so that an
+# ablation stops at HeLoM's final env-step budget (iteration 2430, 955.5 M env steps): 2430 minus the
+# iteration its ledger ends at
+common="--stage planner --controller $C --num-envs $envs --iterations ${ITERATIONS:-100000} --seed ${SEED:-1}"
 common="$common --env friction_combine=${FRICTION:-average}"
 # SNAPSHOTS=1: export the policy every CHUNK (50) iterations into the run's snapshots/, for
 # scripts/push_vs_time.py on the warm machine (the snapshot to report, picked on validation episodes)

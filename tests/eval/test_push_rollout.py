@@ -294,9 +294,13 @@ def test_sampled_actions_follow_the_checkpoint_noise_and_are_named(tmp_path):
 
     from helom.eval.push import action_std_of, evaluate
 
-    light = REPO_ROOT / "assets/checkpoints/planner_tilt_penalty_no_entropy_bonus/model_light.pt"  # committed
+    # a training checkpoint's layout (runner.save: alg.actor_critic holds the actor's state-independent
+    # log-std); the committed planners' light checkpoints leave the tree when their runs finish
+    light = tmp_path / "model_light.pt"
+    log_std = torch.log(torch.linspace(0.1, 0.5, 9))
+    torch.save({"alg": {"actor_critic": {"actor.log_std": log_std}}}, light)
     std = action_std_of(light, 9)
-    assert std.shape == (9,) and bool((std > 0).all()) and bool((std < 1).all())
+    assert std.shape == (9,) and torch.allclose(std, torch.linspace(0.1, 0.5, 9))
     with pytest.raises(ValueError, match="the planner 5 actions"):
         action_std_of(light, 5)
     torch.save(
