@@ -221,6 +221,13 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
         and "runs/ctrl_axes_p/model_1100.pt" in r.stdout
     )
     assert (tmp_path / ".device/resume/ctrl_axes_p2/model_light.pt").read_bytes() == b"own"
+    # side by side: the inward-reach fine-tune trains the evaluated foot y range, from the same parent
+    env["VARIANTS"] = "ctrl_axes_p2 ctrl_axes_py"
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    args = (out / "runs_args").read_text().splitlines()
+    assert r.returncode == 0 and args[0::2] == ["ctrl_axes_p2", "ctrl_axes_py"], r.stdout + r.stderr
+    assert "--env commands.foot_offset_y=[-0.3,0.3]" in args[3] and "rewards.sigma_p=0.005" in args[3]
+    assert (tmp_path / ".device/resume/ctrl_axes_py/model_light.pt").read_bytes() == b"own"
     env["VARIANTS"] = "ctrl_axes_tight_p2"
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "train ctrl_axes_tight_p first" in r.stdout

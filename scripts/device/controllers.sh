@@ -36,7 +36,14 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     # ctrl_axes_tight_p without one (it missed all three foot rows), so its p2 needs it retrained first.
     ctrl_axes_p2) runs+=(ctrl_axes_p2 "$AXES --env rewards.sigma_p=0.002") parent=ctrl_axes_p ;;
     ctrl_axes_tight_p2) runs+=(ctrl_axes_tight_p2 "$TIGHT --env rewards.sigma_p=0.002") parent=ctrl_axes_tight_p ;;
-    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2)"; exit 2 ;;
+    # ctrl_axes_p's foot y error is the inward reach: held targets 0.10 / 0.15 / 0.20 / 0.25 m inward stop
+    # 0.022 / 0.050 / 0.082 / 0.116 m short (plain MuJoCo) although every one is reachable within the joint
+    # limits (no self-collision in the model), and the policy's own hip target stops there (it does not
+    # ask for more); outward to 0.25 m it is within 11 mm. Table II draws y offsets in [-0.3, 0.3], the
+    # paper's training range is [-0.2, 0.2]: train on the evaluated range (docs/CONTROLLER_TRAINING.md).
+    ctrl_axes_py) runs+=(ctrl_axes_py "$AXES --env rewards.sigma_p=0.005 --env commands.foot_offset_y=[-0.3,0.3]")
+      parent=ctrl_axes_p ;;
+    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2, ctrl_axes_py)"; exit 2 ;;
   esac
   # a fine-tune with no checkpoint of its own yet starts from its parent's newest (seed_parent.sh)
   [ -n "$parent" ] && seed_from_parent "$v" "$parent" VARIANTS
