@@ -297,7 +297,9 @@ def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_
         ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     args = (out / "runs_args").read_text().splitlines()
-    assert args[0::2] == ["planner", "planner_no_curriculum"] and "--num-envs 2048" in args[1]
+    # side by side, each still on HeLoM's 16384 envs (the ablations' protocol)
+    assert args[0::2] == ["planner", "planner_no_curriculum"] and "--num-envs 16384" in args[1]
+    assert "--num-envs 16384" in args[3]
     assert "--no-curriculum" in args[3] and "--iterations 330 " in args[3]
     env["PLANNERS"] = "planner planner_nope"
     r = subprocess.run(

@@ -53,10 +53,11 @@ echo "controller for the planners: $C"
 # fails (grep the train.logs for "capture"), so no separate check spends the call's time on it.
 # FRICTION: the object-ground friction rule; "average" is PhysX's (the paper's simulator), see
 # assets/checkpoints/planner/README.md (the 50-iteration ablation planners were trained with "max").
-# PLANNERS: which runs (HeLoM's alone by default, on 16384 envs: 320 k env steps/s on one H100, see
-# docs/PERFORMANCE.md; the four ablations later, each with the same env-step budget as HeLoM's final run).
+# PLANNERS: which runs (HeLoM's alone by default; the four ablations each with the same env-step budget
+# as HeLoM's final run). Every run gets HeLoM's 16384 envs, side by side too: an ablation on fewer envs
+# would not be trained as HeLoM was (the batch is part of the method). NUM_ENVS overrides it.
 planners=(${PLANNERS:-planner})
-envs=${NUM_ENVS:-$([ ${#planners[@]} -eq 1 ] && echo 16384 || echo 2048)}
+envs=${NUM_ENVS:-16384}
 # ITERATIONS: at most this many iterations this call (MINUTES stops it first when shorter), so that an
 # ablation stops at HeLoM's final env-step budget (iteration 2430, 955.5 M env steps): 2430 minus the
 # iteration its ledger ends at
