@@ -19,7 +19,7 @@ import time
 
 from helom.sim2real import show
 from helom.sim2real.recording import load_recordings
-from helom.sim2real.selection import auto_segment
+from helom.sim2real.segments import auto_segment
 
 BAM_FAMILY = {
     "M1 (Coulomb + viscous)": ("coulomb_friction", "viscous_damping"),

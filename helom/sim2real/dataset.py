@@ -408,3 +408,21 @@ class Problem:
 
     def segment_mse(self, sse: np.ndarray) -> np.ndarray:
         return sse / self.weight_sum[None, :]
+
+
+def cfg_effects(cfg: Config, order: list[str]) -> list[dict]:
+    """Report form: [{"name", "params"}] in `order`; params scalar for one joint, else per joint."""
+    joints = list(cfg)
+    out = []
+    for e in order:
+        if len(joints) == 1:
+            params = dict(cfg[joints[0]].get(e, {}))
+        else:
+            params = {p: {j: cfg[j][e][p] for j in joints if e in cfg[j]} for p in cfg[joints[0]].get(e, {})}
+        out.append({"name": e, "params": params})
+    return out
+
+
+def restrict(cfg: Config, effects: tuple[str, ...]) -> Config:
+    """A copy of `cfg` with only `effects` on each joint."""
+    return {j: {e: dict(v) for e, v in c.items() if e in effects} for j, c in cfg.items()}

@@ -46,9 +46,10 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from helom.sim2real.dataset import Config, Segment
+from helom.sim2real.dataset import Config, Segment, cfg_effects, restrict
 from helom.sim2real.effects import EFFECT_NAMES, offered
 from helom.sim2real.fit import FitResult, copy_config
+from helom.sim2real.segments import auto_segment, operating_points, split_segments, spread
 
 
 @dataclass
@@ -75,68 +76,6 @@ def significance(seg_a: np.ndarray, seg_b: np.ndarray, eps2: float) -> tuple[flo
     return float(rel), float(p)
 
 
-def cfg_effects(cfg: Config, order: list[str]) -> list[dict]:
-    """Report form: [{"name", "params"}] in `order`; params scalar for one joint, else per joint."""
-    joints = list(cfg)
-    out = []
-    for e in order:
-        if len(joints) == 1:
-            params = dict(cfg[joints[0]].get(e, {}))
-        else:
-            params = {p: {j: cfg[j][e][p] for j in joints if e in cfg[j]} for p in cfg[joints[0]].get(e, {})}
-        out.append({"name": e, "params": params})
-    return out
-
-
-def restrict(cfg: Config, effects: tuple[str, ...]) -> Config:
-    return {j: {e: dict(v) for e, v in c.items() if e in effects} for j, c in cfg.items()}
-
-
-def auto_segment(scales) -> float:
-    """Two natural periods of the nominal servo + link (2 pi sqrt(I / kp)), within 0.5-2 s: long
-    enough that a segment tests the dynamics rather than its initial state."""
-    periods = [2 * np.pi * np.sqrt(s.inertia / max(s.kp, 1e-12)) for s in scales]
-    return float(np.clip(2 * np.median(periods), 0.5, 2.0))
-
-
-def operating_points(recs) -> tuple[str | None, list[str]]:
-    """(axis, label per recording): the nominal model (servo gain) if the recordings use several,
-    else their signal type (meta `signal` or `trajectory`) if several, else (None, [])."""
-    models = [str(r.model_path) for r in recs]
-    if len(set(models)) >= 2:
-        return "model", [r.model_path.stem for r in recs]
-    for key in ("signal", "trajectory"):
-        sig = [str(r.meta.get(key, "")) for r in recs]
-        if all(sig) and len(set(sig)) >= 2:
-            return key, sig
-    return None, []
-
-
-def _spread(segs: list, n: int) -> list:
-    """At most n of the segments, evenly spread over the list (so over the recordings): the fits' cost
-    grows with the segments, their information soon stops growing."""
-    if n <= 0 or len(segs) <= n:
-        return segs
-    return [segs[int(i)] for i in np.linspace(0, len(segs) - 1, n).round().astype(int)]
-
-
-def split_segments(segs: list[Segment], parts: int) -> list[Segment]:
-    """Each segment as `parts` consecutive parts of (nearly) equal length, each replayed from its own
-    measured start: a validation segment scored as several gives the paired tests more pairs where an
-    effect acts on a few stretches of the recordings (a torque limit that binds on some), while the
-    fits keep their segment length (shorter fit segments identify parameters worse: 0.25 s fit
-    segments lost load friction on tuning seed 39, docs/sim2real/README.md section 3)."""
-    if parts <= 1:
-        return segs
-    out = []
-    for s in segs:
-        edges = np.linspace(s.i0, s.i1, parts + 1).round().astype(int)
-        out += [
-            Segment(s.rec, int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b - a >= 2
-        ]
-    return out
-
-
 def _no_effects() -> FitResult:
     """The nominal model as a fitted set: where forward selection starts (or resumes from nothing)."""
     return FitResult((), {}, np.nan, 0, [])
@@ -152,8 +91,8 @@ class Selector:
         self.scales = data.scales(self.ids)
         self.seg_len = opts.segment or auto_segment(self.scales)
         segs = data.segments(self.ids, self.seg_len)
-        self.fit_s = _spread([s for k, s in enumerate(segs) if k % 2 == 0], opts.max_segments)
-        val = _spread([s for k, s in enumerate(segs) if k % 2 == 1], opts.max_segments)
+        self.fit_s = spread([s for k, s in enumerate(segs) if k % 2 == 0], opts.max_segments)
+        val = spread([s for k, s in enumerate(segs) if k % 2 == 1], opts.max_segments)
         self.val_whole = val
         self.val_s = split_segments(val, opts.val_split)
         if len(self.val_s) < 3:
@@ -427,8 +366,8 @@ class Selector:
         for g in points:
             tr = [i for i in self.ids if labels[i] != g]
             te = [i for i in self.ids if labels[i] == g]
-            pf = self.engine.problem(_spread(data.segments(tr, self.seg_len), o.max_segments), o.burn_in)
-            held = split_segments(_spread(data.segments(te, self.seg_len), o.max_segments), o.val_split)
+            pf = self.engine.problem(spread(data.segments(tr, self.seg_len), o.max_segments), o.burn_in)
+            held = split_segments(spread(data.segments(te, self.seg_len), o.max_segments), o.val_split)
             pv = self.engine.problem(held, o.burn_in)
             pf.eps2 = pv.eps2 = self.eps2
             folds.append((g, pf, pv))

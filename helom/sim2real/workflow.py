@@ -23,13 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from helom.sim2real import show
-from helom.sim2real.dataset import Dataset, Problem
+from helom.sim2real.dataset import Dataset, Problem, cfg_effects
 from helom.sim2real.fit import fit, refine
 from helom.sim2real.limits import unbound_limits, unbound_note
 from helom.sim2real.model_writer import write_actuator_params, write_updated_model
 from helom.sim2real.recording import load_recordings
 from helom.sim2real.regimes import coverage_notes
-from helom.sim2real.selection import Engine, Selector, cfg_effects
+from helom.sim2real.selection import Engine, Selector
 from helom.sim2real.show import MIN_WINDOW_SAMPLES, HeldOut, Models, windows
 
 __all__ = ["MIN_WINDOW_SAMPLES", "HeldOut", "Models", "OptionError", "Options", "run_workflow", "windows"]
@@ -55,7 +55,7 @@ class Options:
     """At most this many fit and as many validation segments (evenly spread over the recordings)."""
     val_split: int = 1
     """Score each validation segment (and each held-out operating point's) as this many consecutive
-    parts, each replayed from its measured start (`selection.split_segments`); the fits keep `segment`."""
+    parts, each replayed from its measured start (`segments.split_segments`); the fits keep `segment`."""
     final_refit: bool = False
     """Refit the named set on every training segment (the fit and the validation segments),
     warm-started from its selection fit, and keep the refit if its whole-recording replays of the

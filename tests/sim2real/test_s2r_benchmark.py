@@ -258,7 +258,7 @@ def test_benchmark_script_passes_segment_options_and_records_them(tmp_path, monk
 
 def test_validation_segments_split_into_parts_that_cover_them():
     from helom.sim2real.dataset import Segment
-    from helom.sim2real.selection import split_segments
+    from helom.sim2real.segments import split_segments
 
     segs = [Segment(0, 10, 61), Segment(1, 0, 50)]
     assert split_segments(segs, 1) == segs
