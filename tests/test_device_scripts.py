@@ -393,6 +393,20 @@ def test_planners_sh_fine_tunes_the_variant_without_entropy_bonus_from_it_with_s
     env.pop("SNAPSHOTS")
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--snapshots" not in (out / "runs_args").read_text().splitlines()[1]
+    # its disturbed-training fine-tune: the parent's light checkpoint is in git history, so with none
+    # here it stops naming where to get it; carried in (.device/resume/NAME) it continues that one
+    env["PLANNERS"] = "planner_tilt_penalty_no_entropy_bonus_disturb"
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "fine-tunes planner_tilt_penalty_no_entropy_bonus" in r.stdout
+    carried = tmp_path / ".device/resume/planner_tilt_penalty_no_entropy_bonus_disturb/model_light.pt"
+    carried.parent.mkdir(parents=True)
+    carried.write_bytes(b"no bonus 3980")
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    args = (out / "runs_args").read_text().splitlines()
+    assert r.returncode == 0 and args[0] == "planner_tilt_penalty_no_entropy_bonus_disturb", r.stdout
+    assert (
+        "--preset no_entropy_bonus --preset disturb" in args[1] and carried.read_bytes() == b"no bonus 3980"
+    )
 
 
 def test_eval_planner_sh_evaluates_the_committed_run_when_this_machine_has_none(tmp_path):

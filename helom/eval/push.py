@@ -46,6 +46,7 @@ ABLATIONS = tuple(k for k in TABLE_I if k != "helom")
 VARIANTS = {
     "tilt_penalty": "HeLoM + tilt penalty",
     "tilt_penalty_no_entropy_bonus": "HeLoM + tilt penalty, no entropy bonus",
+    "tilt_penalty_no_entropy_bonus_disturb": "HeLoM + tilt penalty, no entropy bonus, disturbed training",
 }
 """Named variants beyond the paper (a change of method beside HeLoM's reference run; its checkpoint
 README says what changed and why): Table I lists each below the paper's rows when its checkpoint is

@@ -30,6 +30,7 @@ PLANNER_FOLDERS = {
     # named variants beyond the paper (helom.eval.push.VARIANTS)
     "tilt_penalty": "planner_tilt_penalty",
     "tilt_penalty_no_entropy_bonus": "planner_tilt_penalty_no_entropy_bonus",
+    "tilt_penalty_no_entropy_bonus_disturb": "planner_tilt_penalty_no_entropy_bonus_disturb",
 }
 """Table I key -> folder under the checkpoint root."""
 

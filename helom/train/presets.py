@@ -32,6 +32,15 @@ step's reward), the median peak 0.044, a 2 deg tilt 0.007; a wobble of 0.4 s aro
 ~2 of an episode's return of ~260."""
 
 
+DISTURB_PROB = 0.5
+"""The `disturb` variant's share of disturbed training episodes. Our choice, from the tilt-penalty run
+without the entropy bonus (assets/checkpoints/planner_tilt_penalty_no_entropy_bonus/README.md): its
+Table I rose to 96.0-96.6 % while its disturbed test fell to 86.6-88.2 % (its parent's 94.8 %), the
+time-outs 11 -> 53-65 per 1000: the less noisy policy no longer recovers from the object being lifted
+aside, an event its training episodes never hold. Half of them disturbed teaches the recovery and
+keeps the plain pushes Table I scores as the other half."""
+
+
 @dataclass(frozen=True)
 class Preset:
     """One named set of assignments."""
@@ -86,6 +95,13 @@ PRESETS: dict[str, Preset] = {
             ("runner.ppo.entropy_coef=0.0",),
             "a named variant's fine-tuning, not the paper's method (issue 14): no entropy bonus, so the "
             "action noise is free to shrink (assets/checkpoints/planner_tilt_penalty/continued_4080)",
+        ),
+        Preset(
+            "disturb",
+            "planner",
+            (f"env.disturb_prob={DISTURB_PROB}",),
+            "a named variant, not the paper's method (issue 14): the Fig. 5 disturbance in "
+            f"{DISTURB_PROB:.0%} of the training episodes (PlannerEnvConfig.disturb_prob)",
         ),
     )
 }

@@ -8,10 +8,9 @@
 #      other, assets/checkpoints/planner_tilt_penalty/continued_4080);
 #   3. Table I on the pick: PASSES passes at seed 2024 (the first with --disturb), then each of SEEDS.
 # $OUT/pick.tar.gz is packed after every step (a call cut short keeps what it measured); its
-# pick/pvt/selected/ is the picked policy (the run's own export is its last iterate). One H100 took
-# ~16 s per 1000-episode pass, process start included (2026-12-24), so four candidates (eight passes
-# with their disturbed episodes) and five Table I passes should fit beside 6 minutes of training in one
-# 600 s call (an estimate: this script has not run on a GPU yet):
+# pick/pvt/selected/ is the picked policy (the run's own export is its last iterate). On one H200
+# (2026-12-24) five candidates (ten validation passes) and five Table I passes took 208 s, so it fits
+# beside 6 minutes of training in one 600 s call, or runs in the next call on the warm machine:
 #   PLANNERS=NAME SNAPSHOTS=1 MINUTES=6 EVAL=0 bash scripts/device/planners.sh; RUN=NAME bash scripts/device/pick_planner.sh
 set -uo pipefail
 source scripts/device/env.sh  # PYTHONPATH, PYTHONUNBUFFERED, the carried Warp kernel cache

@@ -79,7 +79,12 @@ for k in "${planners[@]}"; do
     # its fine-tuning without the entropy bonus, from its committed it-3280 checkpoint (its README)
     planner_tilt_penalty_no_entropy_bonus) runs+=("$k" "$common --preset tilt_penalty --preset no_entropy_bonus")
       seed_from_parent "$k" planner_tilt_penalty PLANNERS ;;
-    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty, planner_tilt_penalty_no_entropy_bonus)"; exit 2 ;;
+    # and with the Fig. 5 disturbance in half its training episodes (--preset disturb), from its it-3980
+    # light checkpoint (in git history: carry it in as .device/resume/NAME/model_light.pt, its README)
+    planner_tilt_penalty_no_entropy_bonus_disturb)
+      runs+=("$k" "$common --preset tilt_penalty --preset no_entropy_bonus --preset disturb")
+      seed_from_parent "$k" planner_tilt_penalty_no_entropy_bonus PLANNERS ;;
+    *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty, planner_tilt_penalty_no_entropy_bonus, planner_tilt_penalty_no_entropy_bonus_disturb)"; exit 2 ;;
   esac
 done
 if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then

@@ -356,6 +356,44 @@ def test_disturbance_shifts_and_turns_the_object(env):
     np.testing.assert_allclose(_np(env.core.sim.t.qpos), qpos1)
 
 
+def test_training_episodes_meet_the_disturbance_at_their_share(controller_dir, env):
+    # PlannerEnvConfig.disturb_prob: armed per episode at reset, applied inside the step (at the
+    # latest at step 400); the evaluations' env (disturb_prob 0) never arms nor fires it itself
+    with pytest.raises(ValueError, match="PlannerEnvConfig.disturb_prob: 1.5"):
+        PlannerEnv(PlannerEnvConfig(num_envs=N, disturb_prob=1.5), load_frozen_policy(controller_dir))
+    denv = PlannerEnv(
+        PlannerEnvConfig(num_envs=N, seed=3, disturb_prob=1.0), load_frozen_policy(controller_dir)
+    )
+    denv.reset()
+    assert (denv.disturbed.numpy() == 0).all() and (denv.disturb_draw.numpy() == 1).all()
+    oq = denv.object_qposadr
+    denv.episode_step.assign(np.full(N, 398, np.int32))  # the next step is the 399th: not yet
+    denv.step(torch.zeros(N, 9))
+    assert (denv.disturbed.numpy() == 0).all()
+    before = _np(denv.core.sim.t.qpos)[:, oq : oq + 2]
+    obs, *_ = denv.step(torch.zeros(N, 9))
+    moved = np.linalg.norm(_np(denv.core.sim.t.qpos)[:, oq : oq + 2] - before, axis=1)
+    assert (denv.disturbed.numpy() == 1).all() and (moved >= 0.2 - 1e-4).all()
+    # the step's observation already sees the moved object: recomputed from the state, it is the same
+    seen = obs["policy"].clone()
+    denv.observe()
+    np.testing.assert_allclose(_np(denv.obs.obs_torch), _np(seen), atol=1e-6)
+    # a share of the episodes: about half of 64 new episodes armed at 0.5, drawn anew at each reset
+    half = PlannerEnv(
+        PlannerEnvConfig(num_envs=64, seed=3, disturb_prob=0.5), load_frozen_policy(controller_dir)
+    )
+    half.reset()
+    first = half.disturbed.numpy().copy()
+    assert 20 <= (first == 0).sum() <= 44 and (half.disturb_draw.numpy() == 1).all()
+    half.reset()
+    assert (half.disturb_draw.numpy() == 2).all() and (half.disturbed.numpy() != first).any()
+    # disturb_prob 0 (every evaluation): resets leave the flag and the draw counter alone
+    env.disturbed.fill_(1)
+    env.reset()
+    env.step(torch.zeros(N, 9))
+    assert (env.disturbed.numpy() == 1).all() and (env.disturb_draw.numpy() == 0).all()
+
+
 def test_disturbance_lands_clear_of_the_front_feet():
     # One world, kernels alone: base at the origin, a 0.4 x 0.35 box at (1, 0), target (3, 0), the
     # sideways jump 0.3 m, no turn; two point probes ("feet"). A probe by the drawn spot sends the
@@ -372,7 +410,7 @@ def test_disturbance_lands_clear_of_the_front_feet():
         ins = [5, 0, 7, 6, *probes, 100.0, 400, wp.vec2(0.3, 0.3), wp.vec2(turn, turn)]
         ins += [0.05, 0.05, 8, wp.array([[3.0, 0.0, 0.0]], dtype=float), wp.array([2.0], dtype=float)]
         size = wp.array([wp.vec3(0.4, 0.35, 0.5)], dtype=wp.vec3)
-        ins += [wp.array([10], dtype=int), wp.array([0], dtype=int), size]
+        ins += [wp.array([10], dtype=int), wp.array([0], dtype=int), size, wp.zeros(1, dtype=int)]
         outs = [q, wp.zeros((1, 12), dtype=float), wp.zeros(1, dtype=int)]
         xmat = wp.array(np.tile(np.eye(3, dtype=np.float32), (1, 2, 1, 1)), dtype=wp.mat33)
         wp.launch(disturb_object_midway, dim=1, inputs=[*ins, xpos, xmat], outputs=outs)
@@ -469,6 +507,14 @@ def test_state_dict_roundtrip_is_exact(env):
     since.fill_(5.0)
     env.load_state_dict({k: v for k, v in state.items() if k != "curriculum_since"})
     assert bool((since == 0).all())
+    # the training disturbance's flags are state; a checkpoint from before them leaves them as they are
+    assert {"disturbed", "disturb_draw"} <= set(state)
+    env.disturbed.fill_(1)
+    env.load_state_dict({k: v for k, v in state.items() if k not in ("disturbed", "disturb_draw")})
+    assert (env.disturbed.numpy() == 1).all()
+    env.disturbed.assign(1 - state["disturbed"].numpy())  # the other value in every world
+    env.load_state_dict(state)
+    np.testing.assert_array_equal(env.disturbed.numpy(), state["disturbed"].numpy())
 
 
 def test_first_episodes_are_staggered_and_count_from_their_own_start(env):
@@ -626,6 +672,30 @@ def test_cuda_whole_planner_step_is_one_graph(controller_dir, monkeypatch):
             obs, rew, done, _ = e.step(a[k])
             out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, done, e.core.sim.t.qpos)])
         assert e.graph_mode == ("graph" if graph else "eager") and e.uses_cuda_graphs == graph
+        runs.append(out)
+    for xs, ys in zip(*runs, strict=True):
+        for x, y in zip(xs, ys, strict=True):
+            torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_cuda_training_disturbance_inside_the_graph(controller_dir, monkeypatch):
+    """With disturb_prob the disturbance runs inside the captured step and moves the objects as the
+    eager step does."""
+    policy = load_frozen_policy(controller_dir, "cuda")
+    cfg = PlannerEnvConfig(num_envs=N, seed=5, device="cuda", disturb_prob=1.0)
+    a = torch.randn(4, N, 9, generator=torch.Generator().manual_seed(2)).cuda()
+    runs = []
+    for graph in (False, True):
+        monkeypatch.setenv("HELOM_CUDA_GRAPH", "1" if graph else "0")
+        e = PlannerEnv(cfg, policy)
+        e.reset()
+        e.episode_step.assign(np.full(N, 398, np.int32))  # the disturbance fires at step 400
+        out = []
+        for k in range(4):
+            obs, rew, done, _ = e.step(a[k])
+            out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, e.core.sim.t.qpos)])
+        assert e.uses_cuda_graphs == graph and (e.disturbed.numpy() == 1).all()
         runs.append(out)
     for xs, ys in zip(*runs, strict=True):
         for x, y in zip(xs, ys, strict=True):

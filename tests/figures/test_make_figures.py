@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import torch
 
+from helom.eval.push import VARIANTS
 from helom.figures.checkpoints import CONTROLLER, UntrainedPlanner
 from helom.figures.common import CONTROLLER_ACNET_ALL, CONTROLLER_HYBRID, rel
 from helom.figures.runner import main
@@ -60,10 +61,7 @@ def test_table1_not_trained_without_checkpoints(tmp_path, empty_root):
     tex = (tmp_path / "table1.tex").read_text()
     side = _sidecar(tmp_path, "table1")
     assert "--only table1" in side["command"] and side["seed"] == 2024
-    assert side["variants_absent"] == {
-        k: rel(empty_root / f"planner_{k}" / "policy.pt")
-        for k in ("tilt_penalty", "tilt_penalty_no_entropy_bonus")
-    }
+    assert side["variants_absent"] == {k: rel(empty_root / f"planner_{k}" / "policy.pt") for k in VARIANTS}
     assert side["checkpoints"] == {}  # no planner ran, so no controller either
     for key, row in side["rows"].items():
         assert row["status"] == "not trained" and "no checkpoint at" in row["reason"], key

@@ -17,7 +17,7 @@ from helom.train.config import (
     set_fields,
     train_config,
 )
-from helom.train.presets import ABLATIONS, PRESETS, TILT_PENALTY_WEIGHT
+from helom.train.presets import ABLATIONS, DISTURB_PROB, PRESETS, TILT_PENALTY_WEIGHT
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -96,6 +96,11 @@ def test_presets_set_their_fields_and_name_the_run():
     assert tilt.runner.experiment_name == "planner_tilt_penalty"
     back = dataclasses.replace(tilt.env.rewards, w_obj_tilt=-10.0)
     assert back == plain.env.rewards and tilt.runner.ppo == plain.runner.ppo
+    # the disturbed-training variant: half its episodes disturbed, the plain run none
+    shaken = train_config("planner", ["disturb"])
+    assert shaken.env.disturb_prob == DISTURB_PROB == 0.5 and plain.env.disturb_prob == 0.0
+    assert shaken.runner.experiment_name == "planner_disturb"
+    assert dataclasses.replace(shaken.env, disturb_prob=0.0) == plain.env
     # a later --set wins over a preset
     again = train_config("planner", ["no_smoothness"], ["runner.l2c2.enabled=true"])
     assert again.runner.l2c2.enabled and again.presets == ["no_smoothness"]

@@ -1,7 +1,10 @@
 """Evaluation hooks of the Planner env: the paper's Fig. 5 disturbance and the object's world yaw.
 
-Neither is part of a training step; `PlannerEnv.disturb_midway` / `object_yaw` launch them after
-`step()`.
+Evaluations launch them after `step()` (`PlannerEnv.disturb_midway` / `object_yaw`). A training env
+with `PlannerEnvConfig.disturb_prob` > 0 (a named variant, not the paper's method) arms the
+disturbance for that share of its episodes at their reset (`arm_for_training`) and applies it inside
+its step, right after the physics (so the step's termination, rewards and observations see the moved
+object, and the CUDA graph holds it).
 
 The disturbance moves the object in one step (a person lifting it aside, as in Fig. 5). Moved blindly
 it could land on the legs or the chassis that were pushing it: the contact solver then throws it out
@@ -153,6 +156,7 @@ def disturb_object_midway(
     episode_step_in: wp.array[int],
     object_type_in: wp.array[int],
     object_size_in: wp.array[wp.vec3],
+    draw_in: wp.array[int],
     # Data in:
     geom_xpos_in: wp.array2d[wp.vec3],
     geom_xmat_in: wp.array2d[wp.mat33],
@@ -169,7 +173,8 @@ def disturb_object_midway(
     U(shift) m and turns by +-U(turn) rad about world z, and stops. It lands at least `clearance` m
     from the robot (`RobotProbes`): the drawn side, else the other, else each side again moved
     `away_step` m further from the robot base, up to `away_steps` times (module doc); if nothing is
-    clear, the last candidate.
+    clear, the last candidate. Its random draws are keyed by (seed, world, draw_in[world]): the
+    evaluations' counters stay 0, a training env's count its episodes (`arm_disturbance`).
     """
     worldid = wp.tid()
     if disturbed_out[worldid] != 0 or episode_step_in[worldid] < 1:
@@ -181,7 +186,7 @@ def disturb_object_midway(
     d = wp.length(delta)
     if d > fraction * d_task_in[worldid] and episode_step_in[worldid] < latest_step:
         return
-    rng = wp.rand_init(seed, worldid)
+    rng = wp.rand_init(seed, worldid + draw_in[worldid] * disturbed_out.shape[0])
     side = float(1.0)  # noqa: UP018 (Warp: dynamic, not constant)
     if wp.randf(rng) < 0.5:
         side = -1.0
@@ -231,6 +236,46 @@ def disturb_object_midway(
     for i in range(6):
         qvel_out[worldid, object_dofadr + i] = 0.0
     disturbed_out[worldid] = 1
+
+
+@wp.kernel
+def arm_disturbance(
+    # In:
+    seed: int,
+    prob: float,
+    mask_in: wp.array[int],
+    # Out:
+    draw_out: wp.array[int],
+    disturbed_out: wp.array[int],
+):
+    """Training disturbances (PlannerEnvConfig.disturb_prob): each reset world's new episode meets the
+    Fig. 5 disturbance with probability `prob` (disturbed 0: armed) or not (1), and takes the next
+    draw of its side, size and turn (draw_out counts the world's episodes); launch (nworld,)."""
+    worldid = wp.tid()
+    if mask_in[worldid] == 0:
+        return
+    draw_out[worldid] = draw_out[worldid] + 1
+    rng = wp.rand_init(seed, worldid + draw_out[worldid] * mask_in.shape[0])
+    if wp.randf(rng) < prob:
+        disturbed_out[worldid] = 0
+    else:
+        disturbed_out[worldid] = 1
+
+
+def arm_for_training(env: PlannerEnv, mask: wp.array) -> None:
+    """`arm_disturbance` on `env`'s worlds in `mask` (its reset), seeded from the env's seed."""
+    wp.launch(
+        arm_disturbance,
+        dim=env.num_envs,
+        inputs=[ARM_SEED_OFFSET + int(env.cfg.seed), float(env.cfg.disturb_prob), mask],
+        outputs=[env.disturb_draw, env.disturbed],
+        device=env.core.sim.device,
+    )
+
+
+ARM_SEED_OFFSET = 7919
+"""The arming stream's seed is the env's + this, so that whether an episode is disturbed and how are
+independent draws (the disturbance itself is seeded with the env's seed)."""
 
 
 @wp.kernel
@@ -286,6 +331,7 @@ def disturb_midway(
             env.episode_step,
             env.object_type,
             env.object_size,
+            env.disturb_draw,
             d.geom_xpos,
             d.geom_xmat,
         ],

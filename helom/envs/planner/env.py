@@ -26,7 +26,13 @@ import warp as wp
 
 from helom.envs.locomotion import FRONT_FEET, LocomotionCore, stagger_first_episodes
 from helom.envs.planner.config import PlannerEnvConfig, friction_average, planner_scene
-from helom.envs.planner.disturb import RobotProbes, disturb_midway, object_yaw, robot_collision_geoms
+from helom.envs.planner.disturb import (
+    RobotProbes,
+    arm_for_training,
+    disturb_midway,
+    object_yaw,
+    robot_collision_geoms,
+)
 from helom.envs.planner.frozen_policy import (
     FrozenController,
     FrozenPolicy,
@@ -37,6 +43,7 @@ from helom.envs.planner.placement import front_reach, place_episode
 from helom.envs.planner.stats import (
     curriculum_progress_arrays,
     episode_stats,
+    load_planner_state,
     planner_export_info,
     planner_state_arrays,
 )
@@ -72,6 +79,10 @@ class PlannerEnv:
         self.controller = controller
         n = int(cfg.num_envs)
         seed = int(cfg.seed)
+        if not 0.0 <= cfg.disturb_prob <= 1.0:
+            raise ValueError(
+                f"PlannerEnvConfig.disturb_prob: {cfg.disturb_prob}, expected a probability in [0, 1]"
+            )
         if abs(cfg.rewards.dt - cfg.termination.dt) > 1e-12:
             raise ValueError(
                 f"PlannerEnvConfig: rewards.dt {cfg.rewards.dt} != termination.dt {cfg.termination.dt}"
@@ -181,6 +192,7 @@ class PlannerEnv:
             self.last_distance = wp.zeros(n, dtype=float)  # object-target distance at the episode's end (m)
             self.last_yaw_error = wp.zeros(n, dtype=float)  # theta_z there (rad)
             self.disturbed = wp.zeros(n, dtype=int)
+            self.disturb_draw = wp.zeros(n, dtype=int)  # per world: the disturbance's draw (episodes)
             self.object_yaw_out = wp.zeros(n, dtype=float)  # written by object_yaw()
         self.robot_geoms = robot_collision_geoms(mjm, self.object_geoms)  # those that can touch the object
 
@@ -251,6 +263,8 @@ class PlannerEnv:
         self.critic_t = t(self.critic)
         self.obs_dims = {"policy": self.obs.nobs, "critic": self.obs.nobs + self.priv.npriv}
         self.reward_names = list(self.reward.groups)
+        if cfg.disturb_prob > 0.0:
+            _ = self.robot_probes  # device arrays: allocated before the step is captured
         self._step_graph = CapturedStep(
             "PlannerEnv.step",
             dev,
@@ -323,6 +337,8 @@ class PlannerEnv:
         core.simulate()
         core.end_step()
         wp.launch(episode_kernels.episode_step_count, dim=n, outputs=[self.episode_step])
+        if self.cfg.disturb_prob > 0.0:  # training disturbances (disturb.py module doc)
+            disturb_midway(self, self.cfg.seed)
         core.find_nonfinite()
         self.robot_fall.compute(d.qpos, self.episode_step)
         # A world whose physics blew up ends as a fall (a failure); its rewards are zeroed below.
@@ -437,6 +453,8 @@ class PlannerEnv:
             ],
         )
         self.reward.reset(mask, d.qpos, self.target)
+        if cfg.disturb_prob > 0.0:
+            arm_for_training(self, mask)
         wp.launch(
             row_kernels.zero_masked_rows, dim=(n, self.priv.nfoot), inputs=[mask], outputs=[self.priv.contact]
         )
@@ -472,7 +490,8 @@ class PlannerEnv:
 
     @cached_property
     def robot_probes(self) -> RobotProbes:
-        """Where the Fig. 5 disturbance may land the object: built on its first use (evaluation only)."""
+        """Where the Fig. 5 disturbance may land the object: built on its first use, or at construction
+        by an env that disturbs its training episodes (before its step is captured)."""
         return RobotProbes.of(self.core.sim.mjm, self.robot_geoms, self.core.sim.device)
 
     def disturb_midway(self, seed: int = 0, **kwargs) -> None:
@@ -511,23 +530,8 @@ class PlannerEnv:
             )
 
     def load_state_dict(self, state: dict) -> None:
-        """Also reads checkpoints of the code before the core ("inner." keys, the command there)."""
-        prefix = "core." if any(k.startswith("core.") for k in state) else "inner."
-        for k, a in self.core.state_arrays().items():
-            wp.to_torch(a).copy_(state[prefix + k])
-        for k, a in planner_state_arrays(self).items():
-            if k == "command" and k not in state:  # the old code kept it in the inner Controller's buffer
-                k = "inner.command"
-            if k in ("last_distance", "last_yaw_error") and k not in state:
-                continue  # logs only, not kept by checkpoints before 2026-12-18
-            if k == "episode_start" and k not in state:  # checkpoints before the stagger: no offset
-                a.zero_()
-                continue
-            if k == "curriculum_since" and k not in state:  # before 2026-12-24: wait one generation
-                a.zero_()
-                continue
-            wp.to_torch(a).copy_(state[k])
-        self.frozen.history_t.copy_(state["history"])
+        """Also reads checkpoints of older code (stats.load_planner_state says which)."""
+        load_planner_state(self, state)
 
     def config_dict(self) -> dict:
         out = asdict(self.cfg)

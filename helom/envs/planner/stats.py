@@ -81,6 +81,8 @@ def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
         "last_yaw_error": env.last_yaw_error,
         "last_sum": env.last_sum,
         "end_on_success": env.end_on_success_flag,
+        "disturbed": env.disturbed,
+        "disturb_draw": env.disturb_draw,
     }
     if env.primitive:
         m = env.core.sim.m
@@ -95,6 +97,34 @@ def planner_state_arrays(env: PlannerEnv) -> dict[str, wp.array]:
         ):
             out["model." + name] = getattr(m, name)
     return out
+
+
+_OLDER = {
+    "last_distance": "keep",  # logs only, not kept by checkpoints before 2026-12-18
+    "last_yaw_error": "keep",
+    "episode_start": "zero",  # checkpoints before the stagger: no offset
+    "curriculum_since": "zero",  # before 2026-12-24: wait one generation
+    "disturbed": "keep",  # before the training disturbance (2026-12-24): as the env left them
+    "disturb_draw": "keep",
+}
+"""Arrays that checkpoints of older code lack: kept as the env has them, or zeroed."""
+
+
+def load_planner_state(env: PlannerEnv, state: dict) -> None:
+    """Restore `env.state_dict()`; reads checkpoints of the code before the locomotion core ("inner."
+    keys, the command kept in the inner Controller's buffer) and those lacking the arrays of `_OLDER`."""
+    prefix = "core." if any(k.startswith("core.") for k in state) else "inner."
+    for k, a in env.core.state_arrays().items():
+        wp.to_torch(a).copy_(state[prefix + k])
+    for k, a in planner_state_arrays(env).items():
+        if k == "command" and k not in state:
+            k = "inner.command"
+        if k not in state and k in _OLDER:
+            if _OLDER[k] == "zero":
+                a.zero_()
+            continue
+        wp.to_torch(a).copy_(state[k])
+    env.frozen.history_t.copy_(state["history"])
 
 
 def planner_export_info(env: PlannerEnv) -> dict:
