@@ -97,7 +97,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=[],
         choices=list(PRESETS),
         help="a named preset (helom/train/presets.py): "
-        + "; ".join(f"{n} ({q.stage}): {q.doc}" for n, q in PRESETS.items()),
+        + "; ".join(f"{n} ({q.stage}): {q.doc}" for n, q in PRESETS.items()).replace("%", "%%"),  # argparse
     )
     for name in ABLATION_FLAGS:
         p.add_argument(f"--{name.replace('_', '-')}", action="store_true", help=f"--preset {name}")

@@ -100,8 +100,8 @@ PRESETS: dict[str, Preset] = {
             "disturb",
             "planner",
             (f"env.disturb_prob={DISTURB_PROB}",),
-            "a named variant, not the paper's method (issue 14): the Fig. 5 disturbance in "
-            f"{DISTURB_PROB:.0%} of the training episodes (PlannerEnvConfig.disturb_prob)",
+            "a named variant, not the paper's method (issue 14): the Fig. 5 disturbance in a share "
+            f"{DISTURB_PROB:g} of the training episodes (PlannerEnvConfig.disturb_prob)",
         ),
     )
 }
