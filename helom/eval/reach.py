@@ -104,20 +104,11 @@ def reach_error(
     return best
 
 
-def _rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rows of v (T, 3) by the inverse of the unit (w, x, y, z) quaternions q (T, 4): world -> base."""
-    s, u = q[:, :1], q[:, 1:4]
-    return (
-        2.0 * np.sum(u * v, 1, keepdims=True) * u
-        + (s * s - np.sum(u * u, 1, keepdims=True)) * v
-        - 2.0 * s * np.cross(u, v)
-    )
-
-
 def hold_target(mjm, policy, sidecar, command: np.ndarray, foot: int, seconds: float, settle: float) -> dict:
     """Run the deployed controller `seconds` with `command` held; the commanded foot `foot` (index into
     sidecar.commanded_feet) after `settle` s: mean base-frame position, and per leg joint the mean PD
     target, joint angle and kp * (target - q)."""
+    from helom.deploy.observation import quat_rotate_inv
     from helom.deploy.runner import run_episode
 
     log = run_episode(mjm, policy, sidecar, command, seconds)
@@ -128,7 +119,8 @@ def hold_target(mjm, policy, sidecar, command: np.ndarray, foot: int, seconds: f
         )
     site = sidecar.commanded_feet[foot]
     fi = list(sidecar.foot_sites).index(site)
-    pos = _rotate_inv(log.base_quat[k:], log.feet_pos[k:, fi] - log.base_pos[k:]).mean(0)
+    rel = log.feet_pos[k:, fi] - log.base_pos[k:]  # world frame, from the base body's origin
+    pos = np.mean([quat_rotate_inv(qb, v) for qb, v in zip(log.base_quat[k:], rel, strict=True)], axis=0)
     names = [
         mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, j) for j in leg_joints(mjm, site, sidecar.base_body)
     ]

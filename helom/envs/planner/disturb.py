@@ -1,4 +1,5 @@
-"""Evaluation hooks of the Planner env: the paper's Fig. 5 disturbance and the object's world yaw.
+"""The Planner env's Fig. 5 disturbance (an evaluation hook, and a named variant's training event) and the
+object's world yaw.
 
 Evaluations launch them after `step()` (`PlannerEnv.disturb_midway` / `object_yaw`). A training env
 with `PlannerEnvConfig.disturb_prob` > 0 (a named variant, not the paper's method) arms the
@@ -238,6 +239,11 @@ def disturb_object_midway(
     disturbed_out[worldid] = 1
 
 
+ARM_SEED_OFFSET = 7919
+"""The arming stream's seed is the env's + this, so that whether an episode is disturbed and how are
+independent draws (the disturbance itself is seeded with the env's seed)."""
+
+
 @wp.kernel
 def arm_disturbance(
     # In:
@@ -271,11 +277,6 @@ def arm_for_training(env: PlannerEnv, mask: wp.array) -> None:
         outputs=[env.disturb_draw, env.disturbed],
         device=env.core.sim.device,
     )
-
-
-ARM_SEED_OFFSET = 7919
-"""The arming stream's seed is the env's + this, so that whether an episode is disturbed and how are
-independent draws (the disturbance itself is seeded with the env's seed)."""
 
 
 @wp.kernel
