@@ -653,50 +653,50 @@ def test_nonfinite_world_ends_as_a_fall_and_is_reset(env):
     assert all(torch.isfinite(v).all() for v in extras["episode"].values())
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
-def test_cuda_whole_planner_step_is_one_graph(controller_dir, monkeypatch):
-    """On a GPU the whole step (planner kernels, frozen network, physics) is one torch CUDA graph and
-    steps as the eager launches do."""
-    policy = load_frozen_policy(controller_dir, "cuda")
-    cfg = PlannerEnvConfig(
-        num_envs=N, seed=5, device="cuda", termination=PlannerTerminationConfig(episode_length_s=0.06)
-    )
-    a = torch.randn(5, N, 9, generator=torch.Generator().manual_seed(2)).cuda()
-    runs = []
+def _eager_then_graph(monkeypatch, cfg, policy, steps: int, prepare=lambda e: None) -> list[PlannerEnv]:
+    """The same seeded steps eager and as CUDA graph(s); their observations, rewards, dones and states
+    agree. `prepare(env)` runs after reset (a scripted state). Returns the two envs."""
+    a = torch.randn(steps, N, 9, generator=torch.Generator().manual_seed(2)).cuda()
+    runs, envs = [], []
     for graph in (False, True):
         monkeypatch.setenv("HELOM_CUDA_GRAPH", "1" if graph else "0")
         e = PlannerEnv(cfg, policy)
         e.reset()
+        prepare(e)
         out = []
-        for k in range(5):
+        for k in range(steps):
             obs, rew, done, _ = e.step(a[k])
             out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, done, e.core.sim.t.qpos)])
-        assert e.graph_mode == ("graph" if graph else "eager") and e.uses_cuda_graphs == graph
+        assert e.uses_cuda_graphs == graph
         runs.append(out)
+        envs.append(e)
     for xs, ys in zip(*runs, strict=True):
         for x, y in zip(xs, ys, strict=True):
             torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-4)
+    return envs
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_cuda_whole_planner_step_is_one_graph(controller_dir, monkeypatch):
+    """On a GPU the whole step (planner kernels, frozen network, physics) is one torch CUDA graph and
+    steps as the eager launches do."""
+    cfg = PlannerEnvConfig(
+        num_envs=N, seed=5, device="cuda", termination=PlannerTerminationConfig(episode_length_s=0.06)
+    )
+    eager, graph = _eager_then_graph(monkeypatch, cfg, load_frozen_policy(controller_dir, "cuda"), 5)
+    assert eager.graph_mode == "eager" and graph.graph_mode == "graph"
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
 def test_cuda_training_disturbance_inside_the_graph(controller_dir, monkeypatch):
     """With disturb_prob the disturbance runs inside the captured step and moves the objects as the
     eager step does."""
-    policy = load_frozen_policy(controller_dir, "cuda")
     cfg = PlannerEnvConfig(num_envs=N, seed=5, device="cuda", disturb_prob=1.0)
-    a = torch.randn(4, N, 9, generator=torch.Generator().manual_seed(2)).cuda()
-    runs = []
-    for graph in (False, True):
-        monkeypatch.setenv("HELOM_CUDA_GRAPH", "1" if graph else "0")
-        e = PlannerEnv(cfg, policy)
-        e.reset()
-        e.episode_step.assign(np.full(N, 398, np.int32))  # the disturbance fires at step 400
-        out = []
-        for k in range(4):
-            obs, rew, done, _ = e.step(a[k])
-            out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, e.core.sim.t.qpos)])
-        assert e.uses_cuda_graphs == graph and (e.disturbed.numpy() == 1).all()
-        runs.append(out)
-    for xs, ys in zip(*runs, strict=True):
-        for x, y in zip(xs, ys, strict=True):
-            torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-4)
+
+    def near_the_latest_step(e):  # the disturbance fires at step 400
+        e.episode_step.assign(np.full(N, 398, np.int32))
+
+    envs = _eager_then_graph(
+        monkeypatch, cfg, load_frozen_policy(controller_dir, "cuda"), 4, near_the_latest_step
+    )
+    assert all((e.disturbed.numpy() == 1).all() for e in envs)
