@@ -50,10 +50,15 @@ def _foot_in_base(d: mujoco.MjData, sid: int, bid: int) -> np.ndarray:
     return d.xmat[bid].reshape(3, 3).T @ (d.site_xpos[sid] - d.xpos[bid])
 
 
-def keyframe_foot(mjm: mujoco.MjModel, site: str, base_body: str, keyframe: str = "home") -> np.ndarray:
-    """The foot site's base-frame position at `keyframe`."""
+def _at_keyframe(mjm: mujoco.MjModel, keyframe: str) -> mujoco.MjData:
     d = mujoco.MjData(mjm)
     mujoco.mj_resetDataKeyframe(mjm, d, mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, keyframe))
+    return d
+
+
+def keyframe_foot(mjm: mujoco.MjModel, site: str, base_body: str, keyframe: str = "home") -> np.ndarray:
+    """The foot site's base-frame position at `keyframe`."""
+    d = _at_keyframe(mjm, keyframe)
     mujoco.mj_kinematics(mjm, d)
     sid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, site)
     return _foot_in_base(d, sid, mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, base_body))
@@ -72,8 +77,7 @@ def reach_error(
 ) -> tuple[float, np.ndarray]:
     """(distance m, joint angles) of the closest base-frame foot position to `target` that the leg's
     joints reach within their limits (base at the keyframe pose; the first start is the keyframe)."""
-    d = mujoco.MjData(mjm)
-    mujoco.mj_resetDataKeyframe(mjm, d, mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_KEY, keyframe))
+    d = _at_keyframe(mjm, keyframe)
     q0 = d.qpos.copy()
     sid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_SITE, site)
     bid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_BODY, base_body)
@@ -121,15 +125,13 @@ def hold_target(mjm, policy, sidecar, command: np.ndarray, foot: int, seconds: f
     fi = list(sidecar.foot_sites).index(site)
     rel = log.feet_pos[k:, fi] - log.base_pos[k:]  # world frame, from the base body's origin
     pos = np.mean([quat_rotate_inv(qb, v) for qb, v in zip(log.base_quat[k:], rel, strict=True)], axis=0)
-    names = [
-        mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, j) for j in leg_joints(mjm, site, sidecar.base_body)
-    ]
+    joints = leg_joints(mjm, site, sidecar.base_body)
+    names = [mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
     cols = [list(sidecar.joint_names).index(n) for n in names]
     scale = np.broadcast_to(np.asarray(sidecar.action_scale, float), (len(sidecar.joint_names),))[cols]
     kp = np.broadcast_to(np.asarray(sidecar.kp, float), (len(sidecar.joint_names),))[cols]
     target = np.asarray(sidecar.default_joint_pos, float)[cols] + scale * log.actions[k:, cols]
-    qadr = [mjm.jnt_qposadr[mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in names]
-    q = log.qpos[k + 1 :][:, qadr]  # the state each action was held to
+    q = log.qpos[k + 1 :][:, mjm.jnt_qposadr[joints]]  # the state each action was held to
     return {
         "foot_pos": pos.tolist(),
         "joints": names,

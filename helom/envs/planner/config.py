@@ -74,7 +74,7 @@ class PlannerEnvConfig:
     """Folder of a cached irregular object (helom.objects.get_irregular): the scene's object is that
     mesh body instead of the box/cylinder; only its friction and the ground's are randomized."""
     disturb_prob: float = 0.0
-    """A named variant's choice (`--preset disturb_training`; not the paper's method): the share of
+    """A named variant's choice (`--preset disturb`; not the paper's method): the share of
     training episodes that meet the Fig. 5 disturbance (helom/envs/planner/disturb.py: once the object
     has covered 40 % of its start distance, or at 8 s, it is lifted 0.2-0.4 m aside and turned 20-45
     deg), drawn per episode at its reset. 0: no step disturbs (evaluations apply it themselves,
