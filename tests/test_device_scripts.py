@@ -228,7 +228,31 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
     assert r.returncode == 0 and args[0::2] == ["ctrl_axes_p2", "ctrl_axes_py"], r.stdout + r.stderr
     assert "--env commands.foot_offset_y=[-0.3,0.3]" in args[3] and "rewards.sigma_p=0.005" in args[3]
     assert (tmp_path / ".device/resume/ctrl_axes_py/model_light.pt").read_bytes() == b"own"
-    env["VARIANTS"] = "ctrl_axes_tight_p2"
+    # stage 2: the controller of record continued with the actuator network on the walking legs (hybrid)
+    # and on all legs, each from ctrl_axes_p's newest checkpoint, evaluated on the measured-robot stand-in
+    env.update(VARIANTS="controller_hybrid controller_acnet_all", EVAL="1")
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    args = (out / "runs_args").read_text().splitlines()
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert args[0::2] == ["controller_hybrid", "controller_acnet_all"]
+    net = "--actuator-net assets/actuator_nets/standin/actuator_net.npz"
+    assert f"{net} --acnet-joints walking" in args[1] and f"{net} --acnet-joints all" in args[3]
+    assert "rewards.sigma_p=0.005" in args[1] and "commands.stand_prob=0.1" in args[3]
+    for v in ("controller_hybrid", "controller_acnet_all"):
+        assert (tmp_path / f".device/resume/{v}/model_light.pt").read_bytes() == b"own"
+    hybrid = tmp_path / "runs/controller_hybrid/export"
+    hybrid.mkdir(parents=True)
+    (hybrid / "policy.pt").write_bytes(b"policy")
+    (tmp_path / "scripts/eval_tracking.py").write_text(
+        "import sys\nopen(sys.argv[sys.argv.index('--out') + 1], 'w').write(repr(sys.argv[1:]))\n"
+    )
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    evaluated = (tmp_path / "evals/eval_controller_hybrid.json").read_text()
+    assert "'--standin', '{\"torque_speed\": false}'" in evaluated
+    # a stand-in evaluation is not what planners.sh picks the planner's controller by
+    assert not (tmp_path / "runs/eval_tracking_controller_hybrid.json").exists()
+    env.update(VARIANTS="ctrl_axes_tight_p2", EVAL="")
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "train ctrl_axes_tight_p first" in r.stdout
     env["VARIANTS"] = "ctrl_nope"
@@ -271,7 +295,7 @@ def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_
     out = _stub_device_tree(tmp_path, "planners.sh")
     _committed_controller(tmp_path, "ctrl_a", foot_y_error=0.066)  # worst row 6.6x the paper's
     _committed_controller(tmp_path, "ctrl_b", foot_y_error=0.012)  # worst row 1.2x
-    env = {**os.environ, "OUT": str(out), "ACNET": "net.npz", "RUNS_ROOT": str(tmp_path / "runs")}
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs")}
     env.update(EVAL_S="5", EVAL_ROBUST_S="5", EVAL_IRREGULAR_S="5")
     r = subprocess.run(
         ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
@@ -281,18 +305,12 @@ def test_planners_sh_picks_the_controller_closest_to_every_row_and_trains_helom_
     )
     assert "worst row at 6.60x" in r.stderr and "worst row at 1.20x" in r.stderr
     args = (out / "runs_args").read_text().splitlines()
-    assert args[0::2] == ["planner", "acnet_walking", "acnet_all"]
+    assert args[0::2] == ["planner"]
     assert (
         "--num-envs 16384" in args[1] and "--controller assets/checkpoints/ctrl_b/export/policy.pt" in args[1]
     )
-    # the actuator-network controllers continue the committed light checkpoint with its --env overrides
-    assert (
-        "--env rewards.sigma_p=0.005 --env commands.stand_prob=0.1" in args[3]
-        and "--acnet-joints walking" in args[3]
-    )
     env["PLANNERS"] = "planner planner_no_curriculum"
     env["ITERATIONS"] = "330"  # the last call of an ablation stops at HeLoM's budget
-    env.pop("ACNET")
     r = subprocess.run(
         ["bash", "scripts/device/planners.sh"], cwd=tmp_path, env=env, capture_output=True, text=True
     )

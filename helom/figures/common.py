@@ -14,10 +14,11 @@ from typing import Any
 
 from helom import ASSETS, REPO_ROOT
 
-CONTROLLER_HYBRID = ASSETS / "checkpoints" / "controller_hybrid" / "policy.pt"
-"""Default HeLoM (hybrid) controller: actuator network on the walking legs, PD on the front legs."""
-CONTROLLER_ACNET_ALL = ASSETS / "checkpoints" / "controller_acnet_all" / "policy.pt"
-"""Default AcNet-only controller: actuator network on all 18 joints."""
+CONTROLLER_HYBRID = ASSETS / "checkpoints" / "controller_hybrid" / "export" / "policy.pt"
+"""Default HeLoM (hybrid) controller: actuator network on the walking legs, PD on the front legs
+(`VARIANTS=controller_hybrid bash scripts/device/controllers.sh`, landed by scripts/device/land_run.py)."""
+CONTROLLER_ACNET_ALL = ASSETS / "checkpoints" / "controller_acnet_all" / "export" / "policy.pt"
+"""Default AcNet-only controller: actuator network on all 18 joints (`VARIANTS=controller_acnet_all`)."""
 
 
 class Skip(Exception):

@@ -47,8 +47,10 @@ PAPER = (  # (HeLoM, PD only, AcNet only) mu|e| [min e, max e], hardware; rows a
 )
 STANDIN = {"torque_speed": False}
 """StandInConfig fields of the stand-in Table II runs on (the rest at their defaults)."""
-ACNET = "assets/actuator_nets/standin/actuator_net.npz"
-TRAIN = "python scripts/train.py --device cuda --actuator-net " + ACNET + " --acnet-joints {joints} ..."
+TRAIN = "VARIANTS={variant} bash scripts/device/controllers.sh"
+"""How stage 2's controllers are trained (the PD controller of record continued with
+`--actuator-net assets/actuator_nets/standin/actuator_net.npz --acnet-joints walking | all`), named in a
+missing column's reason."""
 NOT_AVAILABLE_CELL = "not available: no checkpoint"
 """A missing controller's table cell (the full reason goes in the notes and the JSON)."""
 
@@ -69,7 +71,7 @@ CONTROLLERS = (
         "HeLoM (hybrid)",
         "controller_hybrid",
         "no hybrid controller (actuator network on the walking legs, PD on the front legs) trained yet; "
-        f"train it on the GPU with `{TRAIN.format(joints='walking')}` and export its policy.pt there",
+        f"train it on the GPU with `{TRAIN.format(variant='controller_hybrid')}` and land it",
     ),
     Controller("pd_only", "PD only", "controller", "no PD-trained controller"),
     Controller(
@@ -77,7 +79,7 @@ CONTROLLERS = (
         "AcNet only",
         "controller_acnet_all",
         "no AcNet-only controller (actuator network on all 18 joints) trained yet; "
-        f"train it on the GPU with `{TRAIN.format(joints='all')}` and export its policy.pt there",
+        f"train it on the GPU with `{TRAIN.format(variant='controller_acnet_all')}` and land it",
     ),
 )
 COLUMNS = (  # (JSON key, controller key, where it runs)

@@ -3,9 +3,10 @@
 # Controller runs of issue 12, side by side on one GPU, each within MINUTES of wall time and resumable
 # (runs.sh: /tmp/runs/NAME while the machine stays warm, else the committed light checkpoint
 # assets/checkpoints/NAME/model_light.pt, which travels in the working tree). Then, with EVAL=1, the
-# per-axis Table II of each final policy on the nominal simulator (helom.eval, domain randomization off)
-# (eval_NAME.json in $OUT/controller_evals.tar.gz). Each run's archive carries its ledger line (ledger_entry.json).
+# per-axis Table II of each final policy on the nominal simulator (helom.eval, domain randomization off;
+# stage 2's controllers on the measured-robot stand-in) (eval_NAME.json in $OUT/controller_evals.tar.gz). Each run's archive carries its ledger line (ledger_entry.json).
 #   MINUTES=7 EVAL=1 [TIME_EVAL=1] bash scripts/device/controllers.sh   (TIME_EVAL: tracking_vs_time of the snapshots)
+#   VARIANTS="controller_hybrid controller_acnet_all" MINUTES=5 EVAL=1 bash scripts/device/controllers.sh   (stage 2)
 #
 # The variants differ only in the paper-silent reward sigmas; all sample commands the same way (our
 # choices, see docs/CONTROLLER_TRAINING.md): v_y in [-0.45, 0.45] (Table II evaluates
@@ -19,6 +20,7 @@ COMMON+=" --env commands.vy_range=[-0.45,0.45] --env commands.single_axis_prob=0
 COMMON+=" --env commands.stand_prob=0.1 --env commands.resample_steps=250"
 AXES="$COMMON --env rewards.sigma_xy=0.05 --env rewards.sigma_z=0.1"
 TIGHT="$COMMON --env rewards.sigma_xy=0.02 --env rewards.sigma_z=0.05"
+ACNET=${ACNET:-assets/actuator_nets/standin/actuator_net.npz}  # stage 2's actuator network (the stand-in's)
 runs=()  # VARIANTS: which to train (by default the next foot fine-tune of the planner's controller)
 for v in ${VARIANTS:-ctrl_axes_p2}; do
   parent=""
@@ -43,7 +45,16 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     # paper's training range is [-0.2, 0.2]: train on the evaluated range (docs/CONTROLLER_TRAINING.md).
     ctrl_axes_py) runs+=(ctrl_axes_py "$AXES --env rewards.sigma_p=0.005 --env commands.foot_offset_y=[-0.3,0.3]")
       parent=ctrl_axes_p ;;
-    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2, ctrl_axes_py)"; exit 2 ;;
+    # Stage 2 of the paper (III-C.1; issue 12 item 4): the PD-trained controller of record (ACNET_PARENT,
+    # default ctrl_axes_p, whose reward and command settings these are) continued with the actuator network on the walking legs and PD on the
+    # front legs (HeLoM's hybrid), or on all 18 joints (Table II's "AcNet only"). The names are Table II's
+    # default checkpoints (helom/figures/common.py); EVAL measures them on the measured-robot stand-in,
+    # the "robot" Table II runs on, where a PD-trained controller is measured too.
+    controller_hybrid) runs+=(controller_hybrid "$AXES --env rewards.sigma_p=0.005 --actuator-net $ACNET --acnet-joints walking")
+      parent=${ACNET_PARENT:-ctrl_axes_p} ;;
+    controller_acnet_all) runs+=(controller_acnet_all "$AXES --env rewards.sigma_p=0.005 --actuator-net $ACNET --acnet-joints all")
+      parent=${ACNET_PARENT:-ctrl_axes_p} ;;
+    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2, ctrl_axes_py, controller_hybrid, controller_acnet_all)"; exit 2 ;;
   esac
   # a fine-tune with no checkpoint of its own yet starts from its parent's newest (seed_parent.sh)
   [ -n "$parent" ] && seed_from_parent "$v" "$parent" VARIANTS
@@ -56,10 +67,14 @@ if [ -n "${EVAL:-}" ]; then
   for ((i = 0; i < ${#runs[@]}; i += 2)); do
     name=${runs[i]} run=${RUNS_ROOT:-/tmp/runs}/${runs[i]}
     [ -f "$run/export/policy.pt" ] || continue
-    timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" \
+    # stage 2's controllers on the stand-in with Table II's settings (helom/figures/table2.py STANDIN);
+    # the PD-trained ones on the nominal simulator, where planners.sh picks the planner's controller
+    robot=()
+    case $name in controller_hybrid | controller_acnet_all) robot=(--standin '{"torque_speed": false}') ;; esac
+    timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" "${robot[@]}" \
       --device "${DEVICE:-cuda}" --num-envs "${EVAL_ENVS:-1020}" --seconds "${EVAL_SECONDS:-20}" --no-domain-rand \
       --out "$EV/eval_$name.json" 2>&1 | grep -v "Warp CUDA warning"
-    cp "$EV/eval_$name.json" "${RUNS_ROOT:-/tmp/runs}/eval_tracking_$name.json" 2>/dev/null  # planners.sh picks by it
+    [ ${#robot[@]} -eq 0 ] && cp "$EV/eval_$name.json" "${RUNS_ROOT:-/tmp/runs}/eval_tracking_$name.json" 2>/dev/null  # planners.sh picks by it
     if [ -n "${TIME_EVAL:-}" ] && [ -d "$run/snapshots" ]; then
       # issue 12 item 3: GPU minutes and env steps to the target, from every snapshot of the run
       timeout "${TIME_EVAL_S:-200}" python scripts/tracking_vs_time.py "$run/snapshots" --out "$EV/tvt_$name" \

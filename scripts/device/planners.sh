@@ -2,10 +2,10 @@
 # On the GPU machine (after the last chunk's recv.sh, see scripts/device/stage.sh): HeLoM's Planner (and,
 # with PLANNERS, the paper's four ablations side by side with the same wall-time budget and env count),
 # resumable from the committed light checkpoints (runs.sh), then Table I (1000 episodes each),
-# the disturbance test and out-of-distribution objects (all in $OUT/evals.tar.gz). With ACNET=<npz>, also
-# the hybrid and network-only controllers continued from the picked controller (issue 4, part 6).
+# the disturbance test and out-of-distribution objects (all in $OUT/evals.tar.gz). (The hybrid and
+# network-only controllers of stage 2 are controllers.sh's VARIANTS controller_hybrid / controller_acnet_all.)
 #   MINUTES=6.5 bash scripts/device/planners.sh
-#   PLANNERS="planner planner_no_curriculum" MINUTES=6.5 ACNET=assets/actuator_nets/standin/actuator_net.npz bash scripts/device/planners.sh
+#   PLANNERS="planner_no_turn_reward planner_no_phase_weights" MINUTES=9.1 EVAL=0 bash scripts/device/planners.sh
 #   PLANNERS=planner_tilt_penalty MINUTES=8 bash scripts/device/planners.sh   # the named variant (issue 14),
 #     fine-tuned from HeLoM's newest checkpoint (seed_parent.sh), evaluated under its own name
 #   PLANNERS=planner_tilt_penalty_no_entropy_bonus SNAPSHOTS=1 MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh
@@ -87,25 +87,6 @@ for k in "${planners[@]}"; do
     *) echo "PLANNERS: unknown run $k (planner, planner_no_curriculum, planner_no_turn_reward, planner_no_phase_weights, planner_no_smoothness, planner_tilt_penalty, planner_tilt_penalty_no_entropy_bonus, planner_tilt_penalty_no_entropy_bonus_disturb)"; exit 2 ;;
   esac
 done
-if [ -n "${ACNET:-}" ] && [ -n "$pick" ]; then
-  # The paper's refinement: continue the picked PD-trained controller with the actuator network on the
-  # walking legs (hybrid) or on all legs, from its newest checkpoint (this machine's run, else the
-  # committed light one) with the same env settings (its --env overrides: .args, else its ledger).
-  pdir=$(dirname "$(dirname "$pick")")  # /tmp/runs/NAME or assets/checkpoints/NAME
-  last=$(ls -t "$pdir"/model_*.pt 2>/dev/null | head -1)
-  args=$(cat "$pdir/.args" 2>/dev/null || tail -1 "$pdir/ledger.jsonl" 2>/dev/null \
-    | python -c "import json, sys; print(json.loads(sys.stdin.read())['args'])" 2>/dev/null)
-  extra=$(echo "$args" | grep -o -- "--env [^ ]*" | tr "\n" " ")
-  if [ -z "$last" ]; then
-    echo "ACNET: $pick has no resumable checkpoint beside it: the actuator-network controllers are not trained"
-  else
-    a="--num-envs ${CONTROLLER_ENVS:-4096} --iterations 100000 --seed ${SEED:-1} $extra --actuator-net $ACNET"
-    for j in walking all; do
-      name=acnet_$j; mkdir -p "$R/$name"; cp "$last" "$R/$name/"; cp "${last%.pt}.json" "$R/$name/" 2>/dev/null
-      runs+=("$name" "$a --acnet-joints $j")
-    done
-  fi
-fi
 bash scripts/device/runs.sh "${runs[@]}"
 # Table I and robustness of the first run of PLANNERS (HeLoM's by default; a variant under its own name).
 # EVAL=0 leaves them to a later evaluation-only call (eval_planner.sh), so this call trains longer.

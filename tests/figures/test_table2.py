@@ -88,7 +88,7 @@ def test_standin_columns_measured_and_missing_not_available(run):
     for r in rows + per_axis:
         reason = r["helom_standin"]
         assert isinstance(reason, str) and reason.startswith(f"not available: no checkpoint at {hybrid}")
-        assert "--acnet-joints walking" in reason
+        assert "VARIANTS=controller_hybrid bash scripts/device/controllers.sh" in reason
         for col in MEASURED:
             m = r[col]
             assert isinstance(m, dict), (col, m)
