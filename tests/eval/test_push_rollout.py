@@ -155,8 +155,8 @@ def test_traces_hold_after_success_and_match_the_distances(policies, host_copies
 
 def test_per_object_groups_count_every_episode():
     from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
-    from helom.eval.push import contact_summary, per_object
     from helom.eval.push_episodes import FirstEpisodes
+    from helom.eval.push_summaries import contact_summary, per_object
     from helom.objects import BOX, CYLINDER
 
     n = 6
@@ -195,8 +195,8 @@ def test_per_object_groups_count_every_episode():
 
 def test_end_contact_summary_per_outcome_and_at_the_tilt_onset():
     from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TILT
-    from helom.eval.push import end_contact_summary
     from helom.eval.push_episodes import FirstEpisodes
+    from helom.eval.push_summaries import end_contact_summary
     from kernels.object_contacts import HEIGHT, NORMAL_Z, PARTS
 
     n, k = 4, len(PARTS)
@@ -263,8 +263,8 @@ def test_evaluate_names_a_variant_in_helom_place_by_its_label(tmp_path, capsys):
 
 def test_timeout_goal_error_tells_near_misses_from_far_ones():
     from helom.envs.planner import OUTCOME_SUCCESS, OUTCOME_TIMEOUT
-    from helom.eval.push import timeout_goal_error
     from helom.eval.push_episodes import FirstEpisodes
+    from helom.eval.push_summaries import timeout_goal_error
     from kernels.planner_termination import PlannerTerminationConfig
 
     band = PlannerTerminationConfig()  # 0.05 m, 5 deg

@@ -14,9 +14,11 @@ once. No host round trip happens in the step (the simulator's buffer check runs 
 `overflow_check_every` steps, as in the Controller env).
 
 Modules: `config` (PlannerEnvConfig, REWARD_GROUPS), `env` (PlannerEnv), `frozen_policy` (the
-frozen Controller and its sidecar checks), `placement` (where an episode starts), `disturb`
-(evaluation hooks), `stats` (logged statistics, checkpoint arrays); object sampling is
-helom.objects.sampling, the command mapping, outcome and reward kernels are in kernels/.
+frozen Controller and its sidecar checks), `placement` (where an episode starts), `outcome` (each
+step's success / done / time-out and the finished episodes' records), `disturb` (the Fig. 5
+disturbance: evaluation hook and training preset), `stats` (logged statistics, checkpoint arrays);
+object sampling is helom.objects.sampling, the command mapping, outcome and reward kernels are in
+kernels/.
 
 Action mapping (our choice, the paper only says the action is u_cmd within the Controller's
 ranges): a_p is in normalized units, a_p = 0 is the default command (zero velocity, front feet at

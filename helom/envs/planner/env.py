@@ -39,6 +39,7 @@ from helom.envs.planner.frozen_policy import (
     check_controller,
     config_from_sidecar,
 )
+from helom.envs.planner.outcome import judge_step, record_finished
 from helom.envs.planner.placement import front_reach, place_episode
 from helom.envs.planner.stats import (
     curriculum_progress_arrays,
@@ -55,7 +56,7 @@ from kernels.commands import COMMAND_LAYOUT, P_LF_Y, P_RF_Y
 from kernels.curriculum import PLANNER_TARGET_HI, PLANNER_TARGET_LO, Curriculum
 from kernels.planner_command import planner_command
 from kernels.planner_obs import PlannerObs, PlannerPrivilegedObs, planner_privileged_obs
-from kernels.planner_outcome import finish_planner_episodes, judged_episodes, planner_outcome
+from kernels.planner_outcome import judged_episodes
 from kernels.planner_rewards import PLANNER_TERMS, PlannerReward, PlannerTermination
 from kernels.reward_table import RewardTerm
 from kernels.rewards import Termination
@@ -344,28 +345,7 @@ class PlannerEnv:
         # A world whose physics blew up ends as a fall (a failure); its rewards are zeroed below.
         wp.launch(row_kernels.or_flags, dim=n, inputs=[core.nonfinite], outputs=[self.robot_fall.done])
         self.termination.compute(d.qpos, self.target, self.episode_step)
-        wp.launch(
-            planner_outcome,
-            dim=n,
-            inputs=[
-                self.cfg.termination.max_episode_steps,
-                self.dt,
-                self.end_on_success_flag,
-                self.episode_step,
-                self.episode_start,
-                self.robot_fall.done,
-                self.termination.success,
-                self.termination.tilt,
-            ],
-            outputs=[
-                self.step_success,
-                self.reached,
-                self.success_time,
-                self.done,
-                self.time_out,
-                self.success2d,
-            ],
-        )
+        judge_step(self)
         self.priv.compute_contact(d)
         self.reward.compute(m, d, self.target, self.command_raw, self.last_command_raw, self.step_success)
         wp.launch(
@@ -380,31 +360,7 @@ class PlannerEnv:
             inputs=[self.command_raw],
             outputs=[self.last_command_raw],
         )
-        wp.launch(
-            finish_planner_episodes,
-            dim=n,
-            inputs=[
-                self.done,
-                self.reached,
-                self.success_time,
-                self.robot_fall.done,
-                self.termination.tilt,
-                self.episode_step,
-                self.episode_start,
-                self.reward.episode_sum,
-                self.termination.distance,
-                self.termination.yaw_error,
-            ],
-            outputs=[
-                self.last_valid,
-                self.last_outcome,
-                self.last_time,
-                self.last_length,
-                self.last_sum,
-                self.last_distance,
-                self.last_yaw_error,
-            ],
-        )
+        record_finished(self)
         if self.cfg.use_curriculum:
             wp.launch(judged_episodes, dim=n, inputs=[self.done, self.episode_start], outputs=[self.judged])
             self.curriculum.update(self.judged, self.success2d)
