@@ -255,6 +255,16 @@ def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(
     env.update(VARIANTS="ctrl_axes_tight_p2", EVAL="")
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "train ctrl_axes_tight_p first" in r.stdout
+    # the sigma_p chain's next step waits for ctrl_axes_p2 to be trained (a seed is not a checkpoint)
+    env["VARIANTS"] = "ctrl_axes_p3"
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "train ctrl_axes_p2 first" in r.stdout
+    (tmp_path / "runs/ctrl_axes_p2").mkdir(parents=True)
+    (tmp_path / "runs/ctrl_axes_p2/model_1200.pt").write_bytes(b"p2")
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    args = (out / "runs_args").read_text().splitlines()
+    assert r.returncode == 0 and args == ["ctrl_axes_p3", args[1]] and "rewards.sigma_p=0.0008" in args[1]
+    assert (tmp_path / ".device/resume/ctrl_axes_p3/model_light.pt").read_bytes() == b"p2"
     env["VARIANTS"] = "ctrl_nope"
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "unknown variant ctrl_nope" in r.stdout

@@ -37,6 +37,9 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     # ctrl_axes_p (foot x / y / z 0.015 / 0.029 / 0.015 m) is committed with its light checkpoint;
     # ctrl_axes_tight_p without one (it missed all three foot rows), so its p2 needs it retrained first.
     ctrl_axes_p2) runs+=(ctrl_axes_p2 "$AXES --env rewards.sigma_p=0.002") parent=ctrl_axes_p ;;
+    # and the next step of that chain once p2 is trained: 0.0008 keeps 0.75 of the reward at 15 mm (the
+    # error ctrl_axes_p holds at its default foot target), 0.92 at the paper's 8 mm, 0.04 at 50 mm
+    ctrl_axes_p3) runs+=(ctrl_axes_p3 "$AXES --env rewards.sigma_p=0.0008") parent=ctrl_axes_p2 ;;
     ctrl_axes_tight_p2) runs+=(ctrl_axes_tight_p2 "$TIGHT --env rewards.sigma_p=0.002") parent=ctrl_axes_tight_p ;;
     # ctrl_axes_p's foot y error is the inward reach: held targets 0.10 / 0.15 / 0.20 / 0.25 m inward stop
     # 0.022 / 0.050 / 0.082 / 0.116 m short (plain MuJoCo) although every one is reachable within the joint
@@ -54,7 +57,7 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
       parent=${ACNET_PARENT:-ctrl_axes_p} ;;
     controller_acnet_all) runs+=(controller_acnet_all "$AXES --env rewards.sigma_p=0.005 --actuator-net $ACNET --acnet-joints all")
       parent=${ACNET_PARENT:-ctrl_axes_p} ;;
-    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_tight_p2, ctrl_axes_py, controller_hybrid, controller_acnet_all)"; exit 2 ;;
+    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_p3, ctrl_axes_tight_p2, ctrl_axes_py, controller_hybrid, controller_acnet_all)"; exit 2 ;;
   esac
   # a fine-tune with no checkpoint of its own yet starts from its parent's newest (seed_parent.sh)
   [ -n "$parent" ] && seed_from_parent "$v" "$parent" VARIANTS
