@@ -51,7 +51,13 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
     )
 
     # Landed into a committed run folder (scripts/device/land_run.py); landing twice changes nothing.
+    # The folder holds an earlier run exported by hand (a smoke run: policy.pt and a 50-iteration log
+    # at its root, no ledger): the first landing replaces it, README.md stays.
     dest = tmp_path / "assets/ctl"
+    dest.mkdir(parents=True)
+    for f in ("policy.pt", "policy.json", "README.md"):
+        (dest / f).write_text("old")
+    (dest / "train.log").write_text("".join(f"it {i}/50 | old\n" for i in range(1, 51)))
     land_run = [
         sys.executable,
         str(ROOT / "scripts/device/land_run.py"),
@@ -66,6 +72,8 @@ def test_runs_sh_trains_packs_and_resumes(tmp_path):
         p.name for p in dest.iterdir()
     }
     assert len((dest / "ledger.jsonl").read_text().splitlines()) == 1
+    assert not (dest / "policy.pt").exists() and not (dest / "policy.json").exists()
+    assert (dest / "README.md").read_text() == "old"
     its = [
         line.split("/")[0] for line in (dest / "train.log").read_text().splitlines() if line.startswith("it ")
     ]

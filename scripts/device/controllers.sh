@@ -4,7 +4,8 @@
 # (runs.sh: /tmp/runs/NAME while the machine stays warm, else the committed light checkpoint
 # assets/checkpoints/NAME/model_light.pt, which travels in the working tree). Then, with EVAL=1, the
 # per-axis Table II of each final policy on the nominal simulator (helom.eval, domain randomization off;
-# stage 2's controllers on the measured-robot stand-in) (eval_NAME.json in $OUT/controller_evals.tar.gz). Each run's archive carries its ledger line (ledger_entry.json).
+# stage 2's controllers on the measured-robot stand-in) (eval_NAME.json in $OUT/controller_evals.tar.gz).
+# Each run's archive carries its ledger line (ledger_entry.json).
 #   MINUTES=7 EVAL=1 [TIME_EVAL=1] bash scripts/device/controllers.sh   (TIME_EVAL: tracking_vs_time of the snapshots)
 #   VARIANTS="controller_hybrid controller_acnet_all" MINUTES=5 EVAL=1 bash scripts/device/controllers.sh   (stage 2)
 #
@@ -49,8 +50,9 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     ctrl_axes_py) runs+=(ctrl_axes_py "$AXES --env rewards.sigma_p=0.005 --env commands.foot_offset_y=[-0.3,0.3]")
       parent=ctrl_axes_p ;;
     # Stage 2 of the paper (III-C.1; issue 12 item 4): the PD-trained controller of record (ACNET_PARENT,
-    # default ctrl_axes_p, whose reward and command settings these are) continued with the actuator network on the walking legs and PD on the
-    # front legs (HeLoM's hybrid), or on all 18 joints (Table II's "AcNet only"). The names are Table II's
+    # default ctrl_axes_p, whose reward and command settings these are) continued with the actuator
+    # network on the walking legs and PD on the front legs (HeLoM's hybrid), or on all 18 joints (Table
+    # II's "AcNet only"). The names are Table II's
     # default checkpoints (helom/figures/common.py); EVAL measures them on the measured-robot stand-in,
     # the "robot" Table II runs on, where a PD-trained controller is measured too.
     controller_hybrid) runs+=(controller_hybrid "$AXES --env rewards.sigma_p=0.005 --actuator-net $ACNET --acnet-joints walking")
@@ -74,7 +76,7 @@ if [ -n "${EVAL:-}" ]; then
     # the PD-trained ones on the nominal simulator, where planners.sh picks the planner's controller
     robot=()
     case $name in controller_hybrid | controller_acnet_all) robot=(--standin '{"torque_speed": false}') ;; esac
-    timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" "${robot[@]}" \
+    timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" ${robot[@]+"${robot[@]}"} \
       --device "${DEVICE:-cuda}" --num-envs "${EVAL_ENVS:-1020}" --seconds "${EVAL_SECONDS:-20}" --no-domain-rand \
       --out "$EV/eval_$name.json" 2>&1 | grep -v "Warp CUDA warning"
     [ ${#robot[@]} -eq 0 ] && cp "$EV/eval_$name.json" "${RUNS_ROOT:-/tmp/runs}/eval_tracking_$name.json" 2>/dev/null  # planners.sh picks by it

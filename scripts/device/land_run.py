@@ -8,7 +8,8 @@ training_curves.png and export/ (policy.pt, policy.json; not policy.onnx, see LE
 folder's; appends the archive's train.log lines for iterations the folder's train.log does not hold
 yet (a warm machine's log repeats earlier calls, a bare machine's starts at the carried checkpoint);
 appends the call's ledger line (ledger_entry.json) to ledger.jsonl unless it is there already, so
-landing twice changes nothing.
+landing twice changes nothing. A first landing into a folder that holds another run's export at its
+root (STALE) removes those files first.
 Rewrites the GPU machine's run paths in the sidecar and configs (/tmp/runs/NAME/) to the committed
 folders (assets/checkpoints/NAME/): a planner's sidecar then names its controller as committed.
 Refuses an archive whose checkpoint is older than the folder's (it would rewind the run), naming both.
@@ -69,6 +70,20 @@ def tree_warning(tree: int, lights: dict[str, int]) -> str | None:
         "committing, and name that commit in its README, as assets/checkpoints/planner/README.md does). "
         f"Committed light checkpoints: {listed or 'none'}"
     )
+
+
+STALE = ("policy.pt", "policy.json", "model.json", "train.log", "training_curves.png")
+"""An earlier run's files at a run folder's root: a folder never landed into (no ledger.jsonl) that holds
+an exported policy.pt there (the 50-iteration smoke runs of 2026-12-13, exported by hand) holds another
+run. Its first landing removes them (git history keeps them); kept, its train.log would swallow the new
+run's first iterations (their numbers are "already there") and its policy.pt would sit beside export/."""
+
+
+def stale_run_files(dest: Path) -> list[Path]:
+    """The earlier run's files at `dest` that a first landing replaces (STALE); [] for a landed folder."""
+    if (dest / "ledger.jsonl").is_file() or not (dest / "policy.pt").is_file():
+        return []
+    return [dest / f for f in STALE if (dest / f).is_file()]
 
 
 def checkpoint_iteration(path: Path) -> int:
@@ -133,6 +148,9 @@ def land(archive: Path, dest: Path) -> dict:
                     f"(iteration {it_old}); not landed"
                 )
         dest.mkdir(parents=True, exist_ok=True)
+        stale = stale_run_files(dest)
+        for f in stale:
+            f.unlink()
         for f in COPIED:
             if (src / f).is_file():
                 shutil.copy2(src / f, dest / f)
@@ -170,6 +188,7 @@ def land(archive: Path, dest: Path) -> dict:
         "ledger": ledger,
         "paths": paths,
         "unlanded": unlanded,
+        "removed": [f.name for f in stale],
     }
 
 
@@ -187,6 +206,11 @@ def main(argv: list[str] | None = None) -> None:
         f"{dest}: iteration {done['iteration']}, {done['log_lines']} train.log lines added, "
         f"ledger {done['ledger']}"
     )
+    if done["removed"]:
+        print(
+            f"  removed the earlier run's {', '.join(done['removed'])} from {dest} (a first landing; git "
+            f"history keeps them: `git log -- {dest}/policy.pt`); its README.md is yours to rewrite"
+        )
     for line in done["paths"]:
         print(f"  sidecar path {line}")
     for path in done["unlanded"]:
