@@ -79,10 +79,6 @@ class DeployedController:
         self.actuator_id = joint_actuators(mjm, sidecar.joint_names)
         if check_model:
             check_model_matches(mjm, sidecar, self.actuator_id)
-        self.default_joint_pos = np.asarray(sidecar.default_joint_pos, dtype=np.float64)
-        self.action_scale = np.broadcast_to(
-            np.asarray(sidecar.action_scale, np.float64), (sidecar.num_joints,)
-        )
         self.action_clip = float(sidecar.action_clip)
         self.obs_dim = sidecar.obs_dim
         self.num_actions = sidecar.num_joints
@@ -155,7 +151,7 @@ class DeployedController:
         obs = self.observe(d, command)
         raw = self.policy_action(obs, self.history())
         action = np.clip(raw, -self.action_clip, self.action_clip)
-        d.ctrl[self.actuator_id] = self.default_joint_pos + self.action_scale * action
+        d.ctrl[self.actuator_id] = self.sidecar.joint_targets(action)
         self.last_action = action
         return action
 

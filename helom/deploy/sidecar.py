@@ -149,6 +149,15 @@ class Sidecar:
         parts = [np.broadcast_to(np.asarray(t.scale, np.float32), (t.size,)) for t in self.observation]
         return np.concatenate(parts).astype(np.float32)
 
+    def per_joint(self, value: float | tuple[float, ...]) -> np.ndarray:
+        """(num_joints,) float64 of a one-float-or-one-per-joint field (action_scale, kp, kd)."""
+        return np.broadcast_to(np.asarray(value, np.float64), (self.num_joints,))
+
+    def joint_targets(self, action: np.ndarray) -> np.ndarray:
+        """PD targets (..., num_joints) of clipped actions (..., num_joints), ACTION_TO_TARGET:
+        default_joint_pos + action_scale * a."""
+        return np.asarray(self.default_joint_pos, np.float64) + self.per_joint(self.action_scale) * action
+
     def obs_slices(self) -> dict[str, slice]:
         """Term name -> slice of the observation vector."""
         out, start = {}, 0

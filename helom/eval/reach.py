@@ -128,9 +128,8 @@ def hold_target(mjm, policy, sidecar, command: np.ndarray, foot: int, seconds: f
     joints = leg_joints(mjm, site, sidecar.base_body)
     names = [mujoco.mj_id2name(mjm, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
     cols = [list(sidecar.joint_names).index(n) for n in names]
-    scale = np.broadcast_to(np.asarray(sidecar.action_scale, float), (len(sidecar.joint_names),))[cols]
-    kp = np.broadcast_to(np.asarray(sidecar.kp, float), (len(sidecar.joint_names),))[cols]
-    target = np.asarray(sidecar.default_joint_pos, float)[cols] + scale * log.actions[k:, cols]
+    kp = sidecar.per_joint(sidecar.kp)[cols]
+    target = sidecar.joint_targets(log.actions[k:])[:, cols]
     q = log.qpos[k + 1 :][:, mjm.jnt_qposadr[joints]]  # the state each action was held to
     return {
         "foot_pos": pos.tolist(),
