@@ -21,6 +21,7 @@ COMMON+=" --env commands.vy_range=[-0.45,0.45] --env commands.single_axis_prob=0
 COMMON+=" --env commands.stand_prob=0.1 --env commands.resample_steps=250"
 AXES="$COMMON --env rewards.sigma_xy=0.05 --env rewards.sigma_z=0.1"
 TIGHT="$COMMON --env rewards.sigma_xy=0.02 --env rewards.sigma_z=0.05"
+AXES_P="$AXES --env rewards.sigma_p=0.005"  # ctrl_axes_p's settings: the controller of record's, continued below
 ACNET=${ACNET:-assets/actuator_nets/standin/actuator_net.npz}  # stage 2's actuator network (the stand-in's)
 runs=()  # VARIANTS: which to train (by default the next foot fine-tune of the planner's controller)
 for v in ${VARIANTS:-ctrl_axes_p2}; do
@@ -31,7 +32,7 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     # Both met every velocity row but ignore the foot target: with sigma_p 0.002 (0.001) a 0.1 m error
     # earns exp(-0.01 / 0.002) = 0.007 of r_tracking_p, no gradient to follow. Each is fine-tuned with
     # sigma_p 0.005 (0.135 there; the committed controller learned foot x / y to 3 mm with it).
-    ctrl_axes_p) runs+=(ctrl_axes_p "$AXES --env rewards.sigma_p=0.005") parent=ctrl_axes ;;
+    ctrl_axes_p) runs+=(ctrl_axes_p "$AXES_P") parent=ctrl_axes ;;
     ctrl_axes_tight_p) runs+=(ctrl_axes_tight_p "$TIGHT --env rewards.sigma_p=0.005") parent=ctrl_axes_tight ;;
     # Then, once the feet follow their targets: 0.005 leaves a 13 mm error 97 % of the reward (the
     # committed controller kept a constant 11-14 mm foot z error with it; paper 8 mm), 0.002 88 %.
@@ -47,7 +48,7 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     # limits (no self-collision in the model), and the policy's own hip target stops there (it does not
     # ask for more); outward to 0.25 m it is within 11 mm. Table II draws y offsets in [-0.3, 0.3], the
     # paper's training range is [-0.2, 0.2]: train on the evaluated range (docs/CONTROLLER_TRAINING.md).
-    ctrl_axes_py) runs+=(ctrl_axes_py "$AXES --env rewards.sigma_p=0.005 --env commands.foot_offset_y=[-0.3,0.3]")
+    ctrl_axes_py) runs+=(ctrl_axes_py "$AXES_P --env commands.foot_offset_y=[-0.3,0.3]")
       parent=ctrl_axes_p ;;
     # Stage 2 of the paper (III-C.1; issue 12 item 4): the PD-trained controller of record (ACNET_PARENT,
     # default ctrl_axes_p, whose reward and command settings these are) continued with the actuator
@@ -55,9 +56,9 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     # II's "AcNet only"). The names are Table II's
     # default checkpoints (helom/figures/common.py); EVAL measures them on the measured-robot stand-in,
     # the "robot" Table II runs on, where a PD-trained controller is measured too.
-    controller_hybrid) runs+=(controller_hybrid "$AXES --env rewards.sigma_p=0.005 --actuator-net $ACNET --acnet-joints walking")
+    controller_hybrid) runs+=(controller_hybrid "$AXES_P --actuator-net $ACNET --acnet-joints walking")
       parent=${ACNET_PARENT:-ctrl_axes_p} ;;
-    controller_acnet_all) runs+=(controller_acnet_all "$AXES --env rewards.sigma_p=0.005 --actuator-net $ACNET --acnet-joints all")
+    controller_acnet_all) runs+=(controller_acnet_all "$AXES_P --actuator-net $ACNET --acnet-joints all")
       parent=${ACNET_PARENT:-ctrl_axes_p} ;;
     *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_p3, ctrl_axes_tight_p2, ctrl_axes_py, controller_hybrid, controller_acnet_all)"; exit 2 ;;
   esac
