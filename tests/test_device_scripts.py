@@ -507,3 +507,87 @@ def test_land_run_warns_when_the_tree_leaves_a_device_call_too_little_room():
     assert w.index("a/model_light.pt (8.0 MiB)") < w.index("b/model_light.pt (6.0 MiB)")  # largest first
     tree = land_run.tree_bytes()
     assert tree is None or tree > 0  # this checkout (None where git is missing)
+
+
+def _git(repo, *args):
+    subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True, text=True)
+
+
+def test_restore_light_sh_brings_a_runs_last_checkpoint_back_from_git_history(tmp_path):
+    """A run whose model_light.pt left the tree (git rm) gets its last committed version back in
+    .device/resume/NAME, where runs.sh and seed_parent.sh look for a carried one."""
+    repo = tmp_path / "repo"
+    (repo / "scripts/device").mkdir(parents=True)
+    (repo / "scripts/device/restore_light.sh").write_text(
+        (ROOT / "scripts/device/restore_light.sh").read_text()
+    )
+    run = repo / "assets/checkpoints/ctl"
+    run.mkdir(parents=True)
+    _git(repo, "init", "-q")
+    for k, v in (("user.email", "t@t"), ("user.name", "t")):
+        _git(repo, "config", k, v)
+    for content in (b"first", b"second"):  # two landings: the newest is restored
+        (run / "model_light.pt").write_bytes(content)
+        _git(repo, "add", "-A")
+        _git(repo, "commit", "-qm", "land")
+    (repo / "assets/checkpoints/kept").mkdir()
+    (repo / "assets/checkpoints/kept/model_light.pt").write_bytes(b"in tree")
+    _git(repo, "add", "-A")
+    _git(repo, "rm", "-q", "assets/checkpoints/ctl/model_light.pt")
+    _git(repo, "commit", "-qm", "move ctl's light checkpoint to history")
+    sh = ["bash", "scripts/device/restore_light.sh"]
+    r = subprocess.run([*sh, "ctl", "kept"], cwd=repo, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (repo / ".device/resume/ctl/model_light.pt").read_bytes() == b"second"
+    assert (
+        'carry: [".device/resume/ctl"]' in r.stdout
+        and "kept: " in r.stdout
+        and "nothing to restore" in r.stdout
+    )
+    assert not (repo / ".device/resume/kept").exists()  # it travels with the tree
+    r = subprocess.run([*sh, "never"], cwd=repo, capture_output=True, text=True, timeout=60)
+    assert (
+        r.returncode == 2 and "never: no commit" in r.stdout and not (repo / ".device/resume/never").exists()
+    )
+
+
+def test_controllers_sh_seeds_a_fine_tune_from_a_carried_parent(tmp_path):
+    """The parent's light checkpoint carried in (restore_light.sh) rather than committed: the fine-tune
+    starts from it."""
+    dev = tmp_path / "scripts/device"
+    dev.mkdir(parents=True)
+    for name in ("controllers.sh", "seed_parent.sh"):
+        (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
+    (dev / "env.sh").write_text(
+        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
+    )
+    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
+    carried = tmp_path / ".device/resume/ctrl_axes_p/model_light.pt"
+    carried.parent.mkdir(parents=True)
+    carried.write_bytes(b"carried parent")
+    out = tmp_path / "out"
+    out.mkdir()
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "VARIANTS": "ctrl_axes_p2"}
+    r = subprocess.run(
+        ["bash", "scripts/device/controllers.sh"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (tmp_path / ".device/resume/ctrl_axes_p2/model_light.pt").read_bytes() == b"carried parent"
+    assert "starts from .device/resume/ctrl_axes_p/model_light.pt" in r.stdout
+    # with neither carried nor committed: it stops and names the restore command
+    carried.unlink()
+    (tmp_path / ".device/resume/ctrl_axes_p2/model_light.pt").unlink()
+    r = subprocess.run(
+        ["bash", "scripts/device/controllers.sh"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "restore_light.sh ctrl_axes_p" in r.stdout, r.stdout

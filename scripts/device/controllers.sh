@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # On the GPU machine (after the last chunk's recv.sh, see scripts/device/stage.sh): the per-axis
 # Controller runs of issue 12, side by side on one GPU, each within MINUTES of wall time and resumable
-# (runs.sh: /tmp/runs/NAME while the machine stays warm, else the committed light checkpoint
-# assets/checkpoints/NAME/model_light.pt, which travels in the working tree). Then, with EVAL=1, the
+# (runs.sh: /tmp/runs/NAME while the machine stays warm, else a light checkpoint carried in as
+# .device/resume/NAME/model_light.pt (scripts/device/restore_light.sh NAME: from git history), else the
+# committed assets/checkpoints/NAME/model_light.pt, which travels in the working tree). Then, with EVAL=1, the
 # per-axis Table II of each final policy on the nominal simulator (helom.eval, domain randomization off;
 # stage 2's controllers on the measured-robot stand-in) (eval_NAME.json in $OUT/controller_evals.tar.gz).
 # Each run's archive carries its ledger line (ledger_entry.json).
@@ -36,7 +37,8 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
     ctrl_axes_tight_p) runs+=(ctrl_axes_tight_p "$TIGHT --env rewards.sigma_p=0.005") parent=ctrl_axes_tight ;;
     # Then, once the feet follow their targets: 0.005 leaves a 13 mm error 97 % of the reward (the
     # committed controller kept a constant 11-14 mm foot z error with it; paper 8 mm), 0.002 88 %.
-    # ctrl_axes_p (foot x / y / z 0.015 / 0.029 / 0.015 m) is committed with its light checkpoint;
+    # ctrl_axes_p (foot x / y / z 0.015 / 0.029 / 0.015 m) has its light checkpoint in git history (carry it:
+    # bash scripts/device/restore_light.sh ctrl_axes_p, then carry .device/resume/ctrl_axes_p);
     # ctrl_axes_tight_p without one (it missed all three foot rows), so its p2 needs it retrained first.
     ctrl_axes_p2) runs+=(ctrl_axes_p2 "$AXES --env rewards.sigma_p=0.002") parent=ctrl_axes_p ;;
     # and the next step of that chain once p2 is trained: 0.0008 keeps 0.75 of the reward at 15 mm (the

@@ -5,7 +5,8 @@
 # the disturbance test and out-of-distribution objects (all in $OUT/evals.tar.gz). (The hybrid and
 # network-only controllers of stage 2 are controllers.sh's VARIANTS controller_hybrid / controller_acnet_all.)
 #   MINUTES=6.5 bash scripts/device/planners.sh
-#   PLANNERS="planner_no_turn_reward planner_no_phase_weights" MINUTES=9.1 EVAL=0 bash scripts/device/planners.sh
+#   PLANNERS=planner_no_turn_reward MINUTES=9.1 EVAL=0 bash scripts/device/planners.sh   (one run per call: two
+#     side by side ran 9 % slower end to end than one alone, docs/PERFORMANCE.md)
 #   PLANNERS=planner_tilt_penalty MINUTES=8 bash scripts/device/planners.sh   # the named variant (issue 14),
 #     fine-tuned from HeLoM's newest checkpoint (seed_parent.sh), evaluated under its own name
 #   PLANNERS=planner_tilt_penalty_no_entropy_bonus SNAPSHOTS=1 MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh

@@ -19,7 +19,8 @@ for ((i = 1; i < $#; i += 2)); do
   name=${!i} landed=${LANDED_ROOT:-assets/checkpoints}/${!i}
   if [ -z "$(resume_source "$name")" ] && [ -f "$landed/ledger.jsonl" ]; then
     echo "$name: trained before ($landed/ledger.jsonl) but its model_light.pt is not in this tree: restore it" \
-      "from git history (see $landed/README.md) to continue it, or name a new run"
+      "from git history (its commit: $landed/README.md) and carry it (bash scripts/device/restore_light.sh $name)" \
+      "to continue it, or name a new run"
     exit 2
   fi
 done

@@ -1,6 +1,7 @@
 # Sourced by controllers.sh and planners.sh (GPU machine): a fine-tune or named variant that has no
 # checkpoint of its own yet (none on this machine, carried in .device/resume or committed) starts from
-# its parent's newest: this machine's run of the parent, else the parent's committed light checkpoint,
+# its parent's newest: this machine's run of the parent, else the parent's carried (RESUME_ROOT/PARENT) or
+# committed light checkpoint,
 # copied to where runs.sh looks first for a carried one (RESUME_ROOT/NAME/model_light.pt); runs.sh then
 # continues it from the parent's iteration. No parent checkpoint: stop (it would train from scratch).
 #   seed_from_parent NAME PARENT WHAT     (WHAT names the list in the error, e.g. VARIANTS)
@@ -24,11 +25,18 @@ seed_from_parent() {
   seed=${RESUME_ROOT:-.device/resume}/$v
   if [ -z "$(resume_source "$v")" ]; then
     src=$(ls -t "${RUNS_ROOT:-/tmp/runs}/$parent"/model_*.pt 2>/dev/null | head -1)
-    [ -n "$src" ] || src=${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt
-    if [ ! -f "$src" ]; then
-      echo "$what: $v fine-tunes $parent, which has no checkpoint here or committed: train $parent first" \
-        "(or restore its light checkpoint from git history: assets/checkpoints/$parent/README.md)"; exit 2
+    # else one carried in (scripts/device/restore_light.sh PARENT; not a seed this function wrote, which
+    # is the grandparent's: the parent is not trained), else the committed one
+    if [ -z "$src" ] && [ ! -f "${RESUME_ROOT:-.device/resume}/$parent/seeded_from" ]; then
+      src=${RESUME_ROOT:-.device/resume}/$parent/model_light.pt
     fi
-    mkdir -p "$seed" && cp "$src" "$seed/model_light.pt" && echo "$v: starts from $src"
+    [ -f "$src" ] || src=${LANDED_ROOT:-assets/checkpoints}/$parent/model_light.pt
+    if [ ! -f "$src" ]; then
+      echo "$what: $v fine-tunes $parent, which has no checkpoint here, carried or committed: train $parent" \
+        "first (or restore its light checkpoint from git history and carry it:" \
+        "bash scripts/device/restore_light.sh $parent)"; exit 2
+    fi
+    mkdir -p "$seed" && cp "$src" "$seed/model_light.pt" && echo "$src" >"$seed/seeded_from" &&
+      echo "$v: starts from $src"
   fi
 }
