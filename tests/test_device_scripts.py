@@ -591,3 +591,51 @@ def test_controllers_sh_seeds_a_fine_tune_from_a_carried_parent(tmp_path):
         timeout=60,
     )
     assert r.returncode == 2 and "restore_light.sh ctrl_axes_p" in r.stdout, r.stdout
+
+
+def test_controllers_sh_hybrid_soft_front_continues_the_hybrid_with_wider_pd_gains(tmp_path):
+    """The named hybrid variant starts from the hybrid's carried light checkpoint, trains with the
+    actuator network on the walking legs and Table IV's kp / kd scale widened, and is measured on the
+    stand-in (not where planners.sh picks the planner's controller)."""
+    dev = tmp_path / "scripts/device"
+    dev.mkdir(parents=True)
+    for name in ("controllers.sh", "seed_parent.sh"):
+        (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
+    (dev / "env.sh").write_text(
+        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
+    )
+    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
+    (tmp_path / ".device/resume/controller_hybrid").mkdir(parents=True)
+    (tmp_path / ".device/resume/controller_hybrid/model_light.pt").write_bytes(b"hybrid")
+    (tmp_path / "runs/controller_hybrid_soft_front/export").mkdir(parents=True)
+    (tmp_path / "runs/controller_hybrid_soft_front/export/policy.pt").write_bytes(b"policy")
+    (tmp_path / "scripts/eval_tracking.py").write_text(
+        "import sys\nopen(sys.argv[sys.argv.index('--out') + 1], 'w').write(repr(sys.argv[1:]))\n"
+    )
+    out = tmp_path / "out"
+    out.mkdir()
+    env = {
+        **os.environ,
+        "OUT": str(out),
+        "RUNS_ROOT": str(tmp_path / "runs"),
+        "EVALS_ROOT": str(tmp_path / "evals"),
+        "VARIANTS": "controller_hybrid_soft_front",
+        "EVAL": "1",
+    }
+    r = subprocess.run(
+        ["bash", "scripts/device/controllers.sh"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    seed = tmp_path / ".device/resume/controller_hybrid_soft_front/model_light.pt"
+    assert seed.read_bytes() == b"hybrid"
+    args = (out / "runs_args").read_text().splitlines()
+    assert args[0] == "controller_hybrid_soft_front"
+    assert "--acnet-joints walking" in args[1] and "--env randomization.kp_kd_scale=[0.4,1.1]" in args[1]
+    evaluated = (tmp_path / "evals/eval_controller_hybrid_soft_front.json").read_text()
+    assert "'--standin', '{\"torque_speed\": false}'" in evaluated
+    assert not (tmp_path / "runs/eval_tracking_controller_hybrid_soft_front.json").exists()
