@@ -62,16 +62,7 @@ for v in ${VARIANTS:-ctrl_axes_p2}; do
       parent=${ACNET_PARENT:-ctrl_axes_p} ;;
     controller_acnet_all) runs+=(controller_acnet_all "$AXES_P --actuator-net $ACNET --acnet-joints all")
       parent=${ACNET_PARENT:-ctrl_axes_p} ;;
-    # A named variant beside HeLoM's hybrid (issue 12): on the stand-in the hybrid does not walk, and the
-    # front legs' series spring is what breaks it (a stiff spring there, k 1000, walks; no latency or no
-    # friction does not: assets/checkpoints/controller_hybrid/README.md). A PD servo behind a 100-150
-    # Nm/rad spring holds position like a PD of about half its kp (kp k / (kp + k) = 50-60 Nm/rad at kp
-    # 100), so the PD front legs train with Table IV's kp / kd scale widened to U(0.4, 1.1) (the network
-    # joints ignore it). From the hybrid (restore_light.sh controller_hybrid; carry .device/resume/...).
-    controller_hybrid_soft_front)
-      runs+=(controller_hybrid_soft_front "$AXES_P --actuator-net $ACNET --acnet-joints walking --env randomization.kp_kd_scale=[0.4,1.1]")
-      parent=controller_hybrid ;;
-    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_p3, ctrl_axes_tight_p2, ctrl_axes_py, controller_hybrid, controller_acnet_all, controller_hybrid_soft_front)"; exit 2 ;;
+    *) echo "VARIANTS: unknown variant $v (ctrl_axes, ctrl_axes_tight, ctrl_axes_p, ctrl_axes_tight_p, ctrl_axes_p2, ctrl_axes_p3, ctrl_axes_tight_p2, ctrl_axes_py, controller_hybrid, controller_acnet_all)"; exit 2 ;;
   esac
   # a fine-tune with no checkpoint of its own yet starts from its parent's newest (seed_parent.sh)
   [ -n "$parent" ] && seed_from_parent "$v" "$parent" VARIANTS
@@ -87,9 +78,7 @@ if [ -n "${EVAL:-}" ]; then
     # stage 2's controllers on the stand-in with Table II's settings (helom/figures/table2.py STANDIN);
     # the PD-trained ones on the nominal simulator, where planners.sh picks the planner's controller
     robot=()
-    case $name in controller_hybrid | controller_acnet_all | controller_hybrid_soft_front)
-      robot=(--standin '{"torque_speed": false}') ;;
-    esac
+    case $name in controller_hybrid | controller_acnet_all) robot=(--standin '{"torque_speed": false}') ;; esac
     timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" ${robot[@]+"${robot[@]}"} \
       --device "${DEVICE:-cuda}" --num-envs "${EVAL_ENVS:-1020}" --seconds "${EVAL_SECONDS:-20}" --no-domain-rand \
       --out "$EV/eval_$name.json" 2>&1 | grep -v "Warp CUDA warning"
