@@ -28,7 +28,7 @@ from pathlib import Path
 
 import torch
 
-from helom import ASSETS
+from helom import ASSETS, repo_relative
 from helom.eval.push_episodes import FirstEpisodes, first_episodes
 from helom.eval.push_report import print_method, print_table
 from helom.eval.push_rollout import rollout
@@ -334,9 +334,9 @@ def evaluate(
             "seed": seed,
             "device": device,
             "episode_seconds": episode_seconds,
-            "controller": str(paths["helom"]),
-            "controllers": {k: str(v) for k, v in paths.items()},
-            "policies": {k: str(v) for k, v in policies.items()},
+            "controller": repo_relative(paths["helom"]),
+            "controllers": {k: repo_relative(v) for k, v in paths.items()},
+            "policies": {k: repo_relative(v) for k, v in policies.items()},
             "label": label or TABLE_I["helom"][0],
             "action_std_from": None if action_std_from is None else str(action_std_from),
         },

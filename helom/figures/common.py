@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from helom import ASSETS, REPO_ROOT
+from helom import ASSETS, REPO_ROOT, repo_relative
 
 CONTROLLER_HYBRID = ASSETS / "checkpoints" / "controller_hybrid" / "export" / "policy.pt"
 """Default HeLoM (hybrid) controller: actuator network on the walking legs, PD on the front legs
@@ -129,13 +129,7 @@ class Context:
         }
 
 
-def rel(p: str | Path) -> str:
-    """`p` relative to the repository root when inside it (paths in sidecars stay machine-neutral)."""
-    p = Path(p).resolve()
-    try:
-        return str(p.relative_to(REPO_ROOT))
-    except ValueError:
-        return str(p)
+rel = repo_relative  # the figures' name for it
 
 
 def sha256(path: str | Path) -> str:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from helom.eval.push import NoIrregularObjects, irregular_folders
 from helom.figures.checkpoints import planner_file, push_policies
-from helom.figures.common import Context, Skip, pyplot, save_figure, write_json
+from helom.figures.common import Context, Skip, pyplot, rel, save_figure, write_json
 from helom.figures.plots import outcome_text
 from helom.figures.push import IRREGULAR_SHAPE, fig4_scenarios, make_env, run_push
 
@@ -91,8 +91,17 @@ def make(ctx: Context) -> dict:
         planner_label=label,
         seconds_budget=ctx.sizes.push_seconds,
         irregular_note=irregular_note,
-        scenarios=[{**rec.scenario.__dict__, "result": rec.summary()} for rec, _ in tiles],
+        scenarios=[_scenario_record(rec) for rec, _ in tiles],
     )
     write_json(ctx.out / f"{NAME}.json", side)
     ok = sum(rec.success_step >= 0 for rec, _ in tiles)
     return {"files": [png.name, f"{NAME}.json"], "note": f"{label}; {ok}/{len(tiles)} reached the target"}
+
+
+def _scenario_record(rec) -> dict:
+    """A scenario's JSON record: its fields (the irregular object's folder relative to the checkout, so
+    the committed JSON names no machine's path) and its result."""
+    d = {**rec.scenario.__dict__, "result": rec.summary()}
+    if d.get("irregular"):
+        d["irregular"] = rel(d["irregular"])
+    return d

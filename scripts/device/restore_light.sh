@@ -17,7 +17,7 @@ landed=${LANDED_ROOT:-assets/checkpoints}
 status=0 carry=()
 for name in "$@"; do
   path=$landed/$name/model_light.pt
-  if [ -f "$path" ] && git ls-files --error-unmatch "$path" >/dev/null 2>&1; then
+  if [ -f "$path" ]; then  # tracked or just landed: a call carries the tree's untracked files too
     echo "$name: $path is in the working tree (it travels with every call): nothing to restore"
     continue
   fi
