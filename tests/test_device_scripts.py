@@ -591,4 +591,3 @@ def test_controllers_sh_seeds_a_fine_tune_from_a_carried_parent(tmp_path):
         timeout=60,
     )
     assert r.returncode == 2 and "restore_light.sh ctrl_axes_p" in r.stdout, r.stdout
-
