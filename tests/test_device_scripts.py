@@ -171,23 +171,29 @@ def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
     assert r.returncode == 0 and "not returned" in r.stdout and not (out / "warp_cache.tar.gz").exists()
 
 
-def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(tmp_path):
-    """ctrl_axes_p has no checkpoint of its own: it starts from ctrl_axes's committed light checkpoint;
-    once it has one (warm run, carried or committed), the parent is not copied again."""
+def _controllers_tree(tmp_path: Path) -> Path:
+    """controllers.sh and seed_parent.sh in `tmp_path` with a runs.sh that records what it would train
+    ($OUT/runs_args) and an env.sh whose python imports helom; returns $OUT."""
     dev = tmp_path / "scripts/device"
     dev.mkdir(parents=True)
     for name in ("controllers.sh", "seed_parent.sh"):
         (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
-    # a `python` that imports helom, as the real env.sh gives one (PYTHONPATH): the rows are named by it
     (dev / "env.sh").write_text(
         f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
     )
-    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')  # records what would train
+    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    return out
+
+
+def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(tmp_path):
+    """ctrl_axes_p has no checkpoint of its own: it starts from ctrl_axes's committed light checkpoint;
+    once it has one (warm run, carried or committed), the parent is not copied again."""
+    out = _controllers_tree(tmp_path)
     parent = tmp_path / "assets/checkpoints/ctrl_axes"
     parent.mkdir(parents=True)
     (parent / "model_light.pt").write_bytes(b"parent")
-    out = tmp_path / "out"
-    out.mkdir()
     env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "VARIANTS": "ctrl_axes_p"}
     cmd = ["bash", "scripts/device/controllers.sh"]
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
@@ -553,41 +559,22 @@ def test_restore_light_sh_brings_a_runs_last_checkpoint_back_from_git_history(tm
 
 def test_controllers_sh_seeds_a_fine_tune_from_a_carried_parent(tmp_path):
     """The parent's light checkpoint carried in (restore_light.sh) rather than committed: the fine-tune
-    starts from it."""
-    dev = tmp_path / "scripts/device"
-    dev.mkdir(parents=True)
-    for name in ("controllers.sh", "seed_parent.sh"):
-        (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
-    (dev / "env.sh").write_text(
-        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
-    )
-    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
+    starts from it; with neither, it stops and names the restore command."""
+    out = _controllers_tree(tmp_path)
     carried = tmp_path / ".device/resume/ctrl_axes_p/model_light.pt"
     carried.parent.mkdir(parents=True)
     carried.write_bytes(b"carried parent")
-    out = tmp_path / "out"
-    out.mkdir()
     env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "VARIANTS": "ctrl_axes_p2"}
-    r = subprocess.run(
-        ["bash", "scripts/device/controllers.sh"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+
+    def run():
+        cmd = ["bash", "scripts/device/controllers.sh"]
+        return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+
+    r = run()
     assert r.returncode == 0, r.stdout + r.stderr
     assert (tmp_path / ".device/resume/ctrl_axes_p2/model_light.pt").read_bytes() == b"carried parent"
     assert "starts from .device/resume/ctrl_axes_p/model_light.pt" in r.stdout
-    # with neither carried nor committed: it stops and names the restore command
     carried.unlink()
     (tmp_path / ".device/resume/ctrl_axes_p2/model_light.pt").unlink()
-    r = subprocess.run(
-        ["bash", "scripts/device/controllers.sh"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = run()
     assert r.returncode == 2 and "restore_light.sh ctrl_axes_p" in r.stdout, r.stdout
