@@ -108,4 +108,12 @@ def test_run_label_names_helom_the_variants_and_else_the_folder():
 
     assert run_label("planner") == TABLE_I["helom"][0] == "HeLoM"
     assert all(run_label(f"planner_{k}") == v for k, v in VARIANTS.items())
-    assert run_label("planner_no_smoothness") == "planner_no_smoothness"  # as eval_planner.sh's case did
+    assert run_label("planner_no_smoothness") == TABLE_I["no_smoothness"][0] == "HeLoM w/o smoothness loss"
+    assert run_label("planner_elsewhere") == "planner_elsewhere"  # not a Table I row: the folder name
+
+
+def test_an_ablation_evaluated_on_its_own_is_held_to_its_own_paper_row():
+    from helom.eval.push import TABLE_I, paper_numbers
+
+    assert paper_numbers("HeLoM w/o curriculum") == (49.3, 21.4)
+    assert paper_numbers("HeLoM + tilt penalty") == TABLE_I["helom"][1:] == (95.6, 12.5)

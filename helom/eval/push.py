@@ -61,11 +61,24 @@ there, with no paper value."""
 
 def run_label(run: str) -> str:
     """Table I's name for the planner of run folder `run` (assets/checkpoints/<run>, /tmp/runs/<run>):
-    HeLoM for `planner`, a variant's for `planner_<variant>`, else the folder name. The GPU scripts'
+    HeLoM for `planner`, an ablation's or a variant's for `planner_<ablation>` / `planner_<variant>`,
+    else the folder name. The GPU scripts'
     evaluations name their rows with it (scripts/device/eval_planner.sh, pick_planner.sh)."""
     if run == "planner":
         return TABLE_I["helom"][0]
-    return VARIANTS.get(run.removeprefix("planner_"), run)
+    key = run.removeprefix("planner_")
+    if key in ABLATIONS:
+        return TABLE_I[key][0]
+    return VARIANTS.get(key, run)
+
+
+def paper_numbers(label: str) -> tuple[float, float]:
+    """The paper's (success %, average time s) for the planner evaluated under `label`: the Table I row
+    of that name (an ablation evaluated on its own), else HeLoM's, the target a variant is held to."""
+    for name, p_sr, p_t in TABLE_I.values():
+        if name == label:
+            return p_sr, p_t
+    return TABLE_I["helom"][1:]
 
 
 TEST_SEED = 2024
@@ -354,7 +367,9 @@ def evaluate(
     for key, (name, p_sr, p_t) in TABLE_I.items():
         if key not in policies:
             continue
-        name = (label or name) if key == "helom" else name
+        if key == "helom":
+            name = label or name
+            p_sr, p_t = paper_numbers(name)
         kw = helom_kw if key == "helom" else common
         res = evaluate_episodes(planners[key], controllers[key], episodes, label=name, **kw)
         results["table_i"][key] = {"method": name, **res, "paper_success_rate": p_sr, "paper_avg_time_s": p_t}
