@@ -472,6 +472,23 @@ def test_eval_planner_sh_evaluates_the_committed_run_when_this_machine_has_none(
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     calls = (out / "eval_args").read_text().splitlines()
     assert r.returncode == 0 and all(str(tmp_path / "runs/planner/export") in c for c in calls)
+    # an ablation evaluated on its own: its Table I name, and not again among the ablation rows
+    for k in ("no_curriculum", "no_smoothness"):
+        (tmp_path / f"runs/planner_{k}/export").mkdir(parents=True)
+        (tmp_path / f"runs/planner_{k}/export/policy.pt").write_bytes(b"p")
+    (out / "eval_args").unlink()
+    r = subprocess.run(
+        cmd,
+        cwd=tmp_path,
+        env={**env, "RUN": "planner_no_curriculum"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    first = (out / "eval_args").read_text().splitlines()[0]
+    assert r.returncode == 0 and "'--label', 'HeLoM w/o curriculum'" in first, r.stdout + r.stderr
+    assert f"no_smoothness={tmp_path}/runs/planner_no_smoothness/export" in first
+    assert "no_curriculum=" not in first
 
 
 def test_land_run_names_the_committed_controller_in_a_planner_sidecar(tmp_path, monkeypatch):

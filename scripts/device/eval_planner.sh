@@ -17,7 +17,8 @@ policy=$R/$run/export
 label=$(python -c "from helom.eval.push import run_label; print(run_label('$run'))")
 abl=""
 for k in no_curriculum no_turn_reward no_phase_weights no_smoothness; do
-  [ -f "$R/planner_$k/export/policy.pt" ] && abl="$abl $k=$R/planner_$k/export"
+  # (an ablation evaluated as RUN is the first row already, under its Table I name: not twice)
+  [ "planner_$k" != "$run" ] && [ -f "$R/planner_$k/export/policy.pt" ] && abl="$abl $k=$R/planner_$k/export"
 done
 # without CONTROLLER each planner runs with the controller it was trained on (its sidecar)
 ctrl=()
