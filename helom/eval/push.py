@@ -62,8 +62,8 @@ there, with no paper value."""
 def run_label(run: str) -> str:
     """Table I's name for the planner of run folder `run` (assets/checkpoints/<run>, /tmp/runs/<run>):
     HeLoM for `planner`, an ablation's or a variant's for `planner_<ablation>` / `planner_<variant>`,
-    else the folder name. The GPU scripts'
-    evaluations name their rows with it (scripts/device/eval_planner.sh, pick_planner.sh)."""
+    else the folder name. The GPU scripts' evaluations name their rows with it
+    (scripts/device/eval_planner.sh, pick_planner.sh)."""
     if run == "planner":
         return TABLE_I["helom"][0]
     key = run.removeprefix("planner_")
