@@ -171,26 +171,10 @@ def test_env_sh_unpacks_a_carried_kernel_cache_and_returns_it(tmp_path):
     assert r.returncode == 0 and "not returned" in r.stdout and not (out / "warp_cache.tar.gz").exists()
 
 
-def _controllers_tree(tmp_path: Path) -> Path:
-    """controllers.sh and seed_parent.sh in `tmp_path` with a runs.sh that records what it would train
-    ($OUT/runs_args) and an env.sh whose python imports helom; returns $OUT."""
-    dev = tmp_path / "scripts/device"
-    dev.mkdir(parents=True)
-    for name in ("controllers.sh", "seed_parent.sh"):
-        (dev / name).write_text((ROOT / "scripts/device" / name).read_text())
-    (dev / "env.sh").write_text(
-        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
-    )
-    (dev / "runs.sh").write_text('printf "%s\\n" "$@" > "$OUT/runs_args"\n')
-    out = tmp_path / "out"
-    out.mkdir()
-    return out
-
-
 def test_controllers_sh_seeds_a_fine_tune_from_its_parents_committed_checkpoint(tmp_path):
     """ctrl_axes_p has no checkpoint of its own: it starts from ctrl_axes's committed light checkpoint;
     once it has one (warm run, carried or committed), the parent is not copied again."""
-    out = _controllers_tree(tmp_path)
+    out = _stub_device_tree(tmp_path, "controllers.sh")
     parent = tmp_path / "assets/checkpoints/ctrl_axes"
     parent.mkdir(parents=True)
     (parent / "model_light.pt").write_bytes(b"parent")
@@ -577,7 +561,7 @@ def test_restore_light_sh_brings_a_runs_last_checkpoint_back_from_git_history(tm
 def test_controllers_sh_seeds_a_fine_tune_from_a_carried_parent(tmp_path):
     """The parent's light checkpoint carried in (restore_light.sh) rather than committed: the fine-tune
     starts from it; with neither, it stops and names the restore command."""
-    out = _controllers_tree(tmp_path)
+    out = _stub_device_tree(tmp_path, "controllers.sh")
     carried = tmp_path / ".device/resume/ctrl_axes_p/model_light.pt"
     carried.parent.mkdir(parents=True)
     carried.write_bytes(b"carried parent")

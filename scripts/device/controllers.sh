@@ -75,10 +75,12 @@ if [ -n "${EVAL:-}" ]; then
   for ((i = 0; i < ${#runs[@]}; i += 2)); do
     name=${runs[i]} run=${RUNS_ROOT:-/tmp/runs}/${runs[i]}
     [ -f "$run/export/policy.pt" ] || continue
-    # stage 2's controllers on the stand-in with Table II's settings (helom/figures/table2.py STANDIN);
-    # the PD-trained ones on the nominal simulator, where planners.sh picks the planner's controller
+    # a run trained with the actuator network (stage 2) on the stand-in with Table II's settings; the
+    # PD-trained ones on the nominal simulator, where planners.sh picks the planner's controller
     robot=()
-    case $name in controller_hybrid | controller_acnet_all) robot=(--standin '{"torque_speed": false}') ;; esac
+    if [[ ${runs[i + 1]} == *--actuator-net* ]]; then
+      robot=(--standin "$(python -c 'import json; from helom.figures.table2 import STANDIN; print(json.dumps(STANDIN))')")
+    fi
     timeout "${EVAL_S:-150}" python scripts/eval_tracking.py --policy "$run/export/policy.pt" ${robot[@]+"${robot[@]}"} \
       --device "${DEVICE:-cuda}" --num-envs "${EVAL_ENVS:-1020}" --seconds "${EVAL_SECONDS:-20}" --no-domain-rand \
       --out "$EV/eval_$name.json" 2>&1 | grep -v "Warp CUDA warning"
