@@ -129,35 +129,36 @@ def main(argv: list[str] | None = None) -> int:
         methods = {**ablation_paths(a.ablation_dirs), "helom": a.policy}
     except ValueError as e:
         sys.exit(f"error: {e}")
-    torch.set_grad_enabled(False)
     out = a.out
     if out is None:
         base = a.policy if a.policy.is_dir() else a.policy.parent
         out = base / "eval_push.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
 
     def save(results: dict, complete: bool) -> None:
-        # After every method, so a run cut short (a time limit) keeps what it measured.
+        # After every method, so a run cut short (a time limit) keeps what it measured; the folder is
+        # made only then, so a bad --policy leaves nothing behind.
         results["complete"] = complete
+        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(results, indent=2))
 
     try:
-        evaluate(
-            methods,
-            a.controller,
-            episodes=a.episodes,
-            device=device,
-            seed=a.seed,
-            num_envs=a.num_envs,
-            episode_seconds=a.episode_seconds,
-            friction_combine=a.friction_combine,
-            disturb=a.disturb,
-            ood=a.ood,
-            save=save,
-            label=a.label,
-            action_std_from=a.action_std_from,
-        )
-    except (NoIrregularObjects, ValueError) as e:
+        with torch.inference_mode():  # not torch.set_grad_enabled(False): main() runs inside tests too
+            evaluate(
+                methods,
+                a.controller,
+                episodes=a.episodes,
+                device=device,
+                seed=a.seed,
+                num_envs=a.num_envs,
+                episode_seconds=a.episode_seconds,
+                friction_combine=a.friction_combine,
+                disturb=a.disturb,
+                ood=a.ood,
+                save=save,
+                label=a.label,
+                action_std_from=a.action_std_from,
+            )
+    except (NoIrregularObjects, ValueError, FileNotFoundError) as e:  # SidecarError is a ValueError
         sys.exit(f"error: {e}")
     print(f"results: {out}")
     return 0

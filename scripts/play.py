@@ -145,8 +145,8 @@ def play_planner(pt: Path, info: dict, args, viewer: bool):
     from helom.figures.push import CYLINDER_SHAPE, Scenario, make_env, run_push
 
     ctl_path = args.controller or REPO_ROOT / info["env"]["controller"]["source"]
-    planner = load_frozen_policy(pt, args.device)
-    controller = load_frozen_policy(ctl_path, args.device)
+    planner = load_frozen_policy(pt, args.device, "planner")
+    controller = load_frozen_policy(ctl_path, args.device, "controller")
     size = tuple(args.size)
     if args.object == CYLINDER_SHAPE:
         size = (size[0], size[0], size[2])  # (diameter, diameter, height)

@@ -64,7 +64,11 @@ def run(controller: str, device: str, vx: float, seconds: float, combine: str, s
     from helom.envs.planner_train import load_frozen_policy
 
     env = make_env(
-        load_frozen_policy(controller, device), len(SCENARIOS), device, seed, friction_combine=combine
+        load_frozen_policy(controller, device, "controller"),
+        len(SCENARIOS),
+        device,
+        seed,
+        friction_combine=combine,
     )
     cmd = env.command_default.copy()
     cmd[0] = vx

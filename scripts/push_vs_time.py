@@ -55,11 +55,11 @@ def evaluate_snapshot(policy: Path, a: argparse.Namespace) -> dict:
     from helom.envs.planner_train import load_frozen_policy
     from helom.eval.push import evaluate_episodes
 
-    planner = load_frozen_policy(policy, a.device)
+    planner = load_frozen_policy(policy, a.device, "planner")
     source = trained_controller(planner)
     if source is None:
         sys.exit(f"error: {policy}: its sidecar names no controller that is here (env.controller.source)")
-    controller = load_frozen_policy(source, a.device)
+    controller = load_frozen_policy(source, a.device, "controller")
     common = dict(
         device=a.device, seed=a.seed, num_envs=a.num_envs, episode_seconds=a.episode_seconds, verbose=False
     )

@@ -26,8 +26,10 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from helom.deploy.contract import SidecarError  # noqa: E402
 from helom.envs.controller import ControllerEnv, ControllerEnvConfig  # noqa: E402
 from helom.envs.policy_driver import PolicyDriver  # noqa: E402
+from helom.envs.roles import require_file_role  # noqa: E402
 from helom.sim.standin import StandInConfig, attach_standin  # noqa: E402
 from helom.sim2real.recording import load_recording, save_recording  # noqa: E402
 
@@ -47,10 +49,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--config", type=str, default="{}", help="StandInConfig overrides as JSON")
     a = ap.parse_args(argv)
+    # bad input fails before the env is built, naming the option (nothing is written)
+    if not a.policy.is_file():
+        sys.exit(f"error: --policy {a.policy}: no such file (an exported controller policy.pt)")
+    try:
+        require_file_role(a.policy, "controller")
+        scfg = StandInConfig(**json.loads(a.config))
+    except SidecarError as e:
+        sys.exit(f"error: --policy: {e}")
+    except (json.JSONDecodeError, TypeError) as e:
+        sys.exit(f"error: --config {a.config!r}: expected a JSON object of StandInConfig fields ({e})")
 
     # domain randomization off: the stand-in is one fixed "robot"; its gains are the nominal ones
     env = ControllerEnv(ControllerEnvConfig(num_envs=a.worlds, device="cpu", seed=a.seed, domain_rand=False))
-    scfg = StandInConfig(**json.loads(a.config))
     standin = attach_standin(env.sim, scfg)
     low, high = np.zeros(env.commands.ncmd, np.float32), np.zeros(env.commands.ncmd, np.float32)
     c = env.commands.cfg
@@ -60,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     import dataclasses
 
     env.commands.cfg = dataclasses.replace(c, resample_steps=max(1, int(round(a.hold / env.dt))))
-    driver = PolicyDriver(a.policy, a.worlds, env.obs_dims["policy"], env.device)
+    driver = PolicyDriver(a.policy, a.worlds, env.obs_dims["policy"], env.device, role="controller")
     obs = env.reset()
     driver.reset(obs["policy"])
 

@@ -97,6 +97,18 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     allsp = splits(a.npz)
     names = a.splits or list(allsp)
+    unknown = sorted(set(names) - set(allsp))
+    if unknown:
+        print(f"error: --splits: unknown {unknown}; known: {list(allsp)}", file=sys.stderr)
+        return 2
+    empty = [n for n in names if not allsp[n][0] or not allsp[n][1]]
+    if empty:  # nothing written: a wrong folder is not a run
+        print(
+            f"error: {a.npz}: no converted BAM recordings for {empty} (expected xl330_* / sts3250_* .npz "
+            "files from scripts/convert_real_logs.py)",
+            file=sys.stderr,
+        )
+        return 2
     a.out.mkdir(parents=True, exist_ok=True)
     res_path = a.out / "results.json"
     results = json.loads(res_path.read_text()) if res_path.is_file() else {}

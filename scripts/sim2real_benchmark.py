@@ -24,12 +24,19 @@ from helom.sim2real.workflow import OptionError, Options, check_options  # noqa:
 
 
 def parse_seeds(text: str) -> list[int]:
+    """'heldout' or 'A-B,C,...' -> seeds; ValueError naming --seeds and the bad part."""
     if text == "heldout":
         return list(HELDOUT_SEEDS)
     out = []
     for part in text.split(","):
         a, _, b = part.partition("-")
-        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
+        try:
+            lo, hi = int(a), int(b) if b else int(a)
+        except ValueError:
+            raise ValueError(f"--seeds {text!r}: {part!r} is not a seed or a range A-B") from None
+        if hi < lo:
+            raise ValueError(f"--seeds {text!r}: the range {part!r} is empty")
+        out += list(range(lo, hi + 1))
     return out
 
 
@@ -80,7 +87,11 @@ def main(argv: list[str] | None = None) -> int:
     except OptionError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    seeds = parse_seeds(a.seeds)
+    try:
+        seeds = parse_seeds(a.seeds)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     held = set(seeds) <= set(HELDOUT_SEEDS)
     if not held and set(seeds) & set(HELDOUT_SEEDS):
         print("error: mixing held-out and tuning seeds", file=sys.stderr)

@@ -82,12 +82,12 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--no-domain-rand", action="store_true", help="nominal simulator (issue 12's target)")
     p.add_argument("--device", default="cpu")
     a = p.parse_args(argv)
-    a.out.mkdir(parents=True, exist_ok=True)
     want = settings(a)
     try:
         dirs = snapshot_dirs(a.snapshots)
     except FileNotFoundError as e:
         sys.exit(f"error: {e}")
+    a.out.mkdir(parents=True, exist_ok=True)  # after the input checks: a bad call writes nothing
     points = []
     for d in dirs:
         info = json.loads((d / "snapshot.json").read_text())

@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> None:
 
     try:
         runner, _ = build(cfg, log_dir)
-    except ValueError as e:
+    except (ValueError, FileNotFoundError) as e:  # a bad field, a missing or wrong-stage --controller
         sys.exit(f"error: {e}")
     if a.resume is not None:
         runner.load(a.resume, resume=True)

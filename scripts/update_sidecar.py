@@ -71,7 +71,11 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     stale = []
     for path in a.sidecar:
-        text = updated_text(path)
+        try:
+            text = updated_text(path)
+        except SidecarError as e:  # names the file and the field; this file is left as it was
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         if text == path.read_text():
             print(f"{path}: up to date")
             continue

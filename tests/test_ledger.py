@@ -48,3 +48,22 @@ def test_the_runners_console_line_carries_the_planner_outcomes_the_ledger_reads(
     assert parsed["iteration"] == 3 and parsed["success"] == 0.5 and parsed["level_y"] == 2.0
     assert parsed["dist_m"] == "-" and parsed["steps_per_s"] == 1234.0
     assert "level_yaw" not in parsed  # an outcome the env did not log is not shown
+
+
+def test_the_update_time_travels_from_the_console_line_to_the_ledger(tmp_path):
+    from helom.rl.runner import OnPolicyRunner
+
+    class _Runner:
+        iteration = 1
+
+    lines = []
+    for it, learn in ((1, 9.0), (2, 0.4), (3, 0.5)):  # the first iteration's compile is left out
+        _Runner.iteration = it
+        rec = {"Train/mean_reward": 0.1, "Perf/steps_per_s": 1000.0, "Perf/learn_time": learn}
+        lines.append(OnPolicyRunner._console_line(_Runner(), rec, 3))
+    assert ledger.parse_iteration_line(lines[1])["update_s"] == 0.4
+    (tmp_path / "train.log").write_text("\n".join(lines) + "\n")
+    meta = {"iteration": 3, "total_env_steps": 3 * 24 * 8, "runner": {"num_steps_per_env": 24}}
+    (tmp_path / "model_3.json").write_text(json.dumps({**meta, "env": {"num_envs": 8}}))
+    e = ledger.entry(tmp_path, since_line=0, wall_s=12.0, args="")
+    assert e["mean_update_s"] == 0.45 and "update_s" not in e["metrics_last_iteration"]

@@ -15,6 +15,7 @@ from pathlib import Path
 import torch
 
 from helom.envs.planner import FrozenPolicy
+from helom.envs.roles import require_role
 from helom.rl.checkpoint_io import load_checkpoint
 from helom.rl.config import RunnerConfig, config_from_dict
 from helom.rl.estimator import DreamWaQEstimator
@@ -43,21 +44,27 @@ def _resolve_policy_path(path: Path) -> Path:
     return path
 
 
-def load_frozen_policy(path: str | Path, device: str | torch.device = "cpu") -> FrozenPolicy:
+def load_frozen_policy(
+    path: str | Path, device: str | torch.device = "cpu", role: str | None = None
+) -> FrozenPolicy:
     """Load an exported TorchScript policy (with its JSON sidecar when present) or a runner checkpoint.
 
     Both give forward(obs (N, D), history (N, H, D)) -> actions (N, A) on raw observations; a
     checkpoint is turned into the same `ExportedPolicy` module the exporter would write.
+    role: "controller" or "planner": a sidecar that declares the other stage raises SidecarError
+    naming the file and the field (helom/envs/roles.py).
     """
     path = _resolve_policy_path(Path(path))
     device = torch.device(device)
     if _is_torchscript(path):
+        sidecar_path = path.with_suffix(".json")
+        info = json.loads(sidecar_path.read_text()) if sidecar_path.is_file() else {}
+        if role is not None:
+            require_role(info, str(sidecar_path), role)
         with warnings.catch_warnings():
             # torch.jit is deprecated in favour of torch.export; TorchScript is what the exporter writes.
             warnings.simplefilter("ignore", DeprecationWarning)
             module = torch.jit.load(str(path), map_location=device).eval()
-        sidecar_path = path.with_suffix(".json")
-        info = json.loads(sidecar_path.read_text()) if sidecar_path.is_file() else {}
         pol = info.get("policy", {})
         inputs = pol.get("inputs", {})
         hist = inputs.get("history")

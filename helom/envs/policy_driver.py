@@ -8,13 +8,23 @@ from pathlib import Path
 
 import torch
 
+from helom.envs.roles import require_obs_dim, require_role
 from helom.rl.history import ObservationHistory
 
 
 class PolicyDriver:
     """`act(obs)` -> actions for N envs from `policy.pt`, keeping the (N, H, D) history itself."""
 
-    def __init__(self, policy_path: str | Path, num_envs: int, obs_dim: int, device: torch.device | str):
+    def __init__(
+        self,
+        policy_path: str | Path,
+        num_envs: int,
+        obs_dim: int,
+        device: torch.device | str,
+        role: str | None = None,
+    ):
+        """role: "controller" or "planner" to check the sidecar declares that stage (SidecarError
+        naming the file and field otherwise); the sidecar's obs_dim must be the env's `obs_dim`."""
         policy_path = Path(policy_path)
         if not policy_path.is_file():
             raise FileNotFoundError(f"{policy_path}: exported policy not found (expected a TorchScript .pt)")
@@ -22,6 +32,9 @@ class PolicyDriver:
         if not sidecar.is_file():
             raise FileNotFoundError(f"{sidecar}: the policy's JSON sidecar is missing")
         self.info = json.loads(sidecar.read_text())
+        if role is not None:
+            require_role(self.info, str(sidecar), role)
+        require_obs_dim(self.info, str(sidecar), obs_dim)
         self.policy = torch.jit.load(str(policy_path), map_location=device).eval()
         self.history_length = int(self._history_length(self.info))
         self.history = ObservationHistory(num_envs, self.history_length, obs_dim, device)

@@ -326,7 +326,7 @@ def evaluate(
     if bad:
         raise ValueError(f"helom/eval/push.py evaluate: unknown --ood kinds {bad}, expected {OOD_KINDS}")
     save = save or (lambda results, complete: None)
-    planners = {k: load_frozen_policy(policies[k], device) for k in TABLE_I if k in policies}
+    planners = {k: load_frozen_policy(policies[k], device, "planner") for k in TABLE_I if k in policies}
     paths = {}
     for key, planner in planners.items():
         paths[key] = controller_path or trained_controller(planner)
@@ -339,7 +339,7 @@ def evaluate(
     if action_std_from is not None:  # the rows name the sampling: they are not Table I's mean-action rows
         std = action_std_of(action_std_from, planners["helom"].num_actions)
         label = f"{label or TABLE_I['helom'][0]}, sampled actions"
-    loaded = {p: load_frozen_policy(p, device) for p in set(paths.values())}
+    loaded = {p: load_frozen_policy(p, device, "controller") for p in set(paths.values())}
     controllers = {key: loaded[p] for key, p in paths.items()}
     results: dict = {
         "config": {

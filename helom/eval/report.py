@@ -37,6 +37,9 @@ def evaluate(
     ("mujoco", `episodes` per draw, nominal model), or both (the MuJoCo result under "mujoco")."""
     if backend not in BACKENDS:
         raise ValueError(f"helom/eval/report.py: backend {backend!r} is not one of {BACKENDS}")
+    from helom.envs.roles import require_file_role
+
+    require_file_role(policy, "controller")  # a planner's policy.pt fails here, naming the field
     head = {"format": FORMAT, "policy": str(policy), "seconds": seconds, "hold": hold, "settle": settle}
     head["seed"] = seed
     timing = {"seconds": seconds, "hold": hold, "settle": settle, "seed": seed, "progress": progress}

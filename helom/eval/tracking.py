@@ -184,7 +184,7 @@ def evaluate_sim(
     from helom.envs.policy_driver import PolicyDriver
 
     env, record = make_env(num_envs, device, seed, seconds, domain_rand, actuators)
-    driver = PolicyDriver(policy, num_envs, env.obs_dims["policy"], env.device)
+    driver = PolicyDriver(policy, num_envs, env.obs_dims["policy"], env.device, role="controller")
     samples = run_sim(env, driver, DRAWS, seconds=seconds, hold=hold, settle=settle, progress=progress)
     return {
         "backend": "sim",

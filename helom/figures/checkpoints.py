@@ -80,7 +80,7 @@ def load_planner(spec: str | Path, device: str, seed: int = 0) -> FrozenPolicy:
         module = UntrainedPlanner(seed=seed).to(device).eval()
         info = {"policy": {"untrained": True, "seed": int(seed)}}
         return FrozenPolicy(module, PLANNER_OBS_DIM, PLANNER_ACTIONS, 1, info, RANDOM)
-    return load_frozen_policy(spec, device)
+    return load_frozen_policy(spec, device, "planner")
 
 
 def planner_for_figures(spec: str | None, root: Path, device: str, seed: int) -> tuple[FrozenPolicy, str]:
@@ -114,7 +114,7 @@ def push_policies(ctx) -> tuple[FrozenPolicy, str, FrozenPolicy]:
     from helom.envs.planner_train import load_frozen_policy
 
     planner, label = planner_for_figures(ctx.planner, ctx.checkpoints, ctx.device, ctx.seed)
-    return planner, label, load_frozen_policy(controller_for(ctx, planner), ctx.device)
+    return planner, label, load_frozen_policy(controller_for(ctx, planner), ctx.device, "controller")
 
 
 def planner_file(policy: FrozenPolicy) -> Path | None:

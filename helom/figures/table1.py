@@ -57,11 +57,11 @@ def make(ctx: Context) -> dict:
         from helom.envs.planner_train import load_frozen_policy
 
         checkpoints[f"planner_{key}"] = path
-        planner = load_frozen_policy(path, ctx.device)
+        planner = load_frozen_policy(path, ctx.device, "planner")
         ctl = controller_for(ctx, planner)
         checkpoints[f"controller_{key}"] = ctl
         if ctl not in controllers:
-            controllers[ctl] = load_frozen_policy(ctl, ctx.device)
+            controllers[ctl] = load_frozen_policy(ctl, ctx.device, "controller")
         res = evaluate_episodes(
             planner,
             controllers[ctl],

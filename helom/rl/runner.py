@@ -336,7 +336,10 @@ class OnPolicyRunner:
                 parts.append(f"{name} {f(key, '.3g')}")
         if rec.get("Train/nonfinite_worlds"):
             parts.append(f"NaN/Inf worlds {f('Train/nonfinite_worlds', '.0f')}")
-        parts += [f"lr {f('Policy/learning_rate', '.2e')}", f"{f('Perf/steps_per_s', '.0f')} steps/s"]
+        # update_s: wall seconds of this iteration's PPO update (the rest of an iteration is collection,
+        # whose rate is the steps/s): the ledger's mean_update_s says where a call's time went
+        parts += [f"lr {f('Policy/learning_rate', '.2e')}", f"update_s {f('Perf/learn_time', '.3f')}"]
+        parts.append(f"{f('Perf/steps_per_s', '.0f')} steps/s")
         return " | ".join(parts)
 
     def plot_training_curves(self, path: str | Path) -> Path | None:

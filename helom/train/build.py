@@ -59,7 +59,7 @@ def build_planner(
             "PlannerTrainConfig.controller: the frozen controller (an exported policy.pt or a checkpoint) "
             "is required (scripts/train.py --controller)"
         )
-    controller = load_frozen_policy(cfg.controller, cfg.env.device)
+    controller = load_frozen_policy(cfg.controller, cfg.env.device, role="controller")
     env = PlannerEnv(copy.deepcopy(cfg.env), controller)
     runner = OnPolicyRunner(env, copy.deepcopy(cfg.runner), log_dir=log_dir, env_cfg=env.config_dict())
     return runner, env

@@ -70,7 +70,8 @@ def entry(run: Path, since_line: int, wall_s: float, args: str) -> dict:
     it0, it1 = int(recs[0]["iteration"]) - 1, int(meta["iteration"])
     steps1 = int(meta["total_env_steps"])
     rates = [r["steps_per_s"] for r in recs if isinstance(r.get("steps_per_s"), float)]
-    last = {k: v for k, v in recs[-1].items() if k not in ("iteration", "steps_per_s")}
+    updates = [r["update_s"] for r in recs if isinstance(r.get("update_s"), float)]  # logged since 2026-12-25
+    last = {k: v for k, v in recs[-1].items() if k not in ("iteration", "steps_per_s", "update_s")}
     # episode metrics (episode return and length, the Planner's success and final errors) are logged
     # only on iterations where an episode ended ('-' elsewhere): each one's newest logged value
     for k, v in list(last.items()):
@@ -87,6 +88,8 @@ def entry(run: Path, since_line: int, wall_s: float, args: str) -> dict:
         "env_steps_end": steps1,
         "wall_s": round(wall_s, 1),
         "mean_steps_per_s": round(sum(rates) / len(rates)) if rates else None,
+        # PPO update seconds per iteration (the first iteration's, which may carry a cold compile, left out)
+        "mean_update_s": round(sum(updates[1:]) / len(updates[1:]), 4) if len(updates) > 1 else None,
         "metrics_last_iteration": last,
         "args": args,
     }

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 from importlib import import_module
 
 import numpy as np
@@ -17,13 +16,6 @@ from helom.eval.rows import DRAWS, PAPER_ROWS, PER_AXIS_ROWS
 POLICY = REPO_ROOT / "assets/checkpoints/controller/policy.pt"
 N = len(DRAWS)  # one world per draw: a single pass
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
-
-
-def _script(name: str):
-    """scripts/<name>.py as a module, from any working directory (the repository root on sys.path)."""
-    if str(REPO_ROOT) not in sys.path:
-        sys.path.insert(0, str(REPO_ROOT))
-    return import_module(f"scripts.{name}")
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -117,7 +109,7 @@ def test_eval_command_config_turns_training_draws_off():
 
 
 def test_cli_writes_both_backends_bins_and_plot(tmp_path):
-    main = _script("eval_tracking").main
+    main = import_module("scripts.eval_tracking").main
 
     out, plot = tmp_path / "t.json", tmp_path / "t.png"
     args = ["--policy", str(POLICY), "--num-envs", str(N), "--seconds", "0.4", "--hold", "0.2"]
@@ -159,7 +151,7 @@ def test_cli_writes_both_backends_bins_and_plot(tmp_path):
 
 
 def test_cli_rejects_bad_timing_and_mujoco_with_standin():
-    parse_args = _script("eval_tracking").parse_args
+    parse_args = import_module("scripts.eval_tracking").parse_args
 
     with pytest.raises(SystemExit):
         parse_args(["--policy", "p.pt", "--hold", "1.0", "--settle", "1.0"])

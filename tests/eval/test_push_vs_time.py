@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
 from importlib import import_module
 
 import pytest
@@ -13,12 +12,6 @@ from helom import REPO_ROOT
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
 PLANNER = REPO_ROOT / "assets/checkpoints/planner_tilt_penalty/export"
-
-
-def _script(name: str):
-    if str(REPO_ROOT) not in sys.path:
-        sys.path.insert(0, str(REPO_ROOT))
-    return import_module(f"scripts.{name}")
 
 
 def _snapshots(root, its):
@@ -36,7 +29,7 @@ def test_picks_the_best_validation_score_and_resumes(tmp_path, monkeypatch):
     import warp as wp
 
     wp.config.quiet = True
-    pvt = _script("push_vs_time")
+    pvt = import_module("scripts.push_vs_time")
     root, out = tmp_path / "snapshots", tmp_path / "out"
     _snapshots(root, (50, 100, 150))
     args = [str(root), "--out", str(out), "--episodes", "2", "--episode-seconds", "0.1", "--disturb"]
@@ -82,7 +75,7 @@ def test_picks_the_best_validation_score_and_resumes(tmp_path, monkeypatch):
     ],
 )
 def test_refuses_reported_seeds_and_empty_selections(tmp_path, extra, match):
-    pvt = _script("push_vs_time")
+    pvt = import_module("scripts.push_vs_time")
     _snapshots(tmp_path / "s", (50,))
     with pytest.raises(SystemExit, match=match):
         pvt.main([str(tmp_path / "s"), "--out", str(tmp_path / "o"), *extra])
@@ -93,7 +86,7 @@ def test_leaves_autograd_as_it_found_it(tmp_path):
     # it ran with torch.set_grad_enabled(False) once, and every later test in the process that trains failed
     import torch
 
-    pvt = _script("push_vs_time")
+    pvt = import_module("scripts.push_vs_time")
     _snapshots(tmp_path / "s", (50,))
     pvt.main(
         [str(tmp_path / "s"), "--out", str(tmp_path / "o"), "--episodes", "1", "--episode-seconds", "0.05"]

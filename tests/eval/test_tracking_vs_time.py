@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
 from importlib import import_module
 
 import pytest
@@ -14,13 +13,6 @@ from helom.eval.rows import PAPER_ROWS, PER_AXIS_ROWS
 
 POLICY = REPO_ROOT / "assets/checkpoints/controller/policy.pt"
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
-
-
-def _script(name: str):
-    """scripts/<name>.py as a module, from any working directory (the repository root on sys.path)."""
-    if str(REPO_ROOT) not in sys.path:
-        sys.path.insert(0, str(REPO_ROOT))
-    return import_module(f"scripts.{name}")
 
 
 def test_rows_per_axis_over_snapshots_and_resume(tmp_path):
@@ -39,7 +31,7 @@ def test_rows_per_axis_over_snapshots_and_resume(tmp_path):
             json.dumps({"iteration": it, "env_steps": it * 1000, "wall_s": wall})
         )
     out = tmp_path / "out"
-    tvt = _script("tracking_vs_time")
+    tvt = import_module("scripts.tracking_vs_time")
     args = [str(root), "--out", str(out), "--num-envs", "17", "--seconds", "0.2", "--hold", "0.1"]
     args += ["--settle", "0.02", "--no-domain-rand", "--backend", "both", "--episodes", "1"]
     summary = tvt.main(args)

@@ -1,0 +1,69 @@
+"""Which stage an exported policy belongs to, read from its JSON sidecar: a Controller (joint targets
+for the robot) or a Planner (commands for a frozen Controller).
+
+A planner passed where a controller is expected (or the other way round) otherwise fails much later,
+as a matrix-shape error inside the first forward pass; these checks name the file and the field
+instead. Runner checkpoints carry no sidecar environment and are not checked (their shapes are).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from helom.deploy.contract import SidecarError
+
+ROLES = ("controller", "planner")
+"""The two stages of the hierarchy."""
+
+_MARK = {"planner": "env.action_to_command", "controller": "env.joint_names"}
+"""The sidecar field that only that stage's export writes (helom/envs/planner/stats.py and the
+controller's helom.deploy sidecar)."""
+
+
+def policy_role(info: Mapping[str, Any]) -> str | None:
+    """ "planner", "controller", or None when the sidecar says neither (a checkpoint's info)."""
+    env = info.get("env") if isinstance(info, Mapping) else None
+    if not isinstance(env, Mapping):
+        return None
+    if "action_to_command" in env:
+        return "planner"
+    if "joint_names" in env:
+        return "controller"
+    return None
+
+
+def require_role(info: Mapping[str, Any], where: str, role: str, hint: str = "") -> None:
+    """Raise SidecarError naming `where` (the sidecar file) when it declares the other stage."""
+    if role not in ROLES:
+        raise ValueError(f"helom/envs/roles.py: role {role!r} is not one of {ROLES}")
+    found = policy_role(info)
+    if found is not None and found != role:
+        raise SidecarError(
+            f"{where}: {_MARK[found]}: this is a {found} policy, where a {role} policy is expected{hint}"
+        )
+
+
+def require_obs_dim(info: Mapping[str, Any], where: str, obs_dim: int) -> None:
+    """Raise SidecarError when the sidecar's policy.obs_dim is not the env's observation size."""
+    declared = info.get("policy", {}).get("obs_dim") if isinstance(info, Mapping) else None
+    if declared is not None and int(declared) != int(obs_dim):
+        raise SidecarError(
+            f"{where}: policy.obs_dim: the policy takes {int(declared)} observations, this env "
+            f"gives {int(obs_dim)}"
+        )
+
+
+def require_file_role(policy: str | Path, role: str) -> None:
+    """`require_role` on the sidecar beside an exported `policy` (.pt), when there is one."""
+    sidecar = Path(policy).with_suffix(".json")
+    if sidecar.is_file():
+        try:
+            info = json.loads(sidecar.read_text())
+        except json.JSONDecodeError as e:
+            raise SidecarError(
+                f"{sidecar}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})"
+            ) from e
+        require_role(info, str(sidecar), role)
