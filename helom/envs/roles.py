@@ -24,7 +24,8 @@ controller's helom.deploy sidecar)."""
 
 
 def policy_role(info: Mapping[str, Any]) -> str | None:
-    """ "planner", "controller", or None when the sidecar says neither (a checkpoint's info)."""
+    """The stage a sidecar's content declares: planner, controller, or None when it says neither (the
+    info of a runner checkpoint, a sidecar written before these fields)."""
     env = info.get("env") if isinstance(info, Mapping) else None
     if not isinstance(env, Mapping):
         return None
@@ -35,14 +36,14 @@ def policy_role(info: Mapping[str, Any]) -> str | None:
     return None
 
 
-def require_role(info: Mapping[str, Any], where: str, role: str, hint: str = "") -> None:
+def require_role(info: Mapping[str, Any], where: str, role: str) -> None:
     """Raise SidecarError naming `where` (the sidecar file) when it declares the other stage."""
     if role not in ROLES:
         raise ValueError(f"helom/envs/roles.py: role {role!r} is not one of {ROLES}")
     found = policy_role(info)
     if found is not None and found != role:
         raise SidecarError(
-            f"{where}: {_MARK[found]}: this is a {found} policy, where a {role} policy is expected{hint}"
+            f"{where}: {_MARK[found]}: this is a {found} policy, where a {role} policy is expected"
         )
 
 
