@@ -9,10 +9,19 @@ substeps; a spring between motor and joint carries the torque to the link:
     tau_m   = clamp(kp s_kp (target - theta_m) - kd s_kd omega_m, +-lim(omega_m))
     J_m d(omega_m)/dt = tau_m - tau_out - mu sign(omega_m)
 
-integrated semi-implicitly at the physics timestep h (the servo damping implicit, Coulomb friction as
-a velocity-level projection that sticks when it can):
+or, with an effort gain K > 0 (HEBI's cascaded control_strategy 4: the PD closes on the joint and
+sets an effort target, an effort loop on the spring torque drives the motor),
 
-    w*      = (omega_m + h (tau_m_spring_part) / J_m) / (1 + h kd' / J_m),  f = h mu / J_m / (1 + h kd' / J_m)
+    tau_ref = clamp(kp s_kp (target - q) - kd s_kd qd, +-lim(qd))
+    tau_m   = clamp(tau_ref + K (tau_ref - tau_s), +-lim(omega_m))
+
+and in both a motor damping B (a back-EMF) adds -B omega_m to tau_m (0 in the stand-in of record);
+
+integrated semi-implicitly at the physics timestep h (the servo damping implicit: D is tau_m's
+coefficient of omega_m, kd s_kd + B, or K b_s + B with the effort loop; Coulomb friction as a
+velocity-level projection that sticks when it can):
+
+    w*      = (omega_m + h (tau_m_spring_part) / J_m) / (1 + h D / J_m),  f = h mu / J_m / (1 + h D / J_m)
     omega_m' = 0 if |w*| <= f else w* - f sign(w*);   theta_m' = theta_m + h omega_m'
 
 tau_out is written to ctrl in torque mode, sharing ctrl with whoever writes the targets as described
@@ -24,6 +33,8 @@ joint angle with the latency buffer filled with the current target.
 
 Per-actuator parameters are (nworld or 1, n) rows indexed worldid % shape[0]; tau_peak <= 0 means no
 torque limit, qd_max <= 0 no torque-speed curve, delay is in substeps (< ring length).
+`servo_substeps` n > 1 integrates the motor in n steps of h / n per physics step with the joint held
+and gives the joint their mean spring torque (a stiff effort loop is faster than the physics step).
 """
 
 from __future__ import annotations
@@ -53,6 +64,7 @@ def sea_substep_kernel(
     # Model:
     timestep: float,
     # In:
+    servo_substeps: int,
     act_id: wp.array[int],
     act_qposadr: wp.array[int],
     act_dofadr: wp.array[int],
@@ -67,6 +79,8 @@ def sea_substep_kernel(
     qd_max: wp.array2d[float],
     kp_scale: wp.array2d[float],
     kd_scale: wp.array2d[float],
+    effort_gain: wp.array2d[float],
+    motor_damping: wp.array2d[float],
     # Data in:
     qpos_in: wp.array2d[float],
     qvel_in: wp.array2d[float],
@@ -125,8 +139,8 @@ def sea_substep_kernel(
     dl = wp.min(delay[worldid % delay.shape[0], i], L - 1)
     tgt = ring_out[worldid, i, (head - dl + L) % L]
 
-    th = motor_pos_out[worldid, i]
-    om = motor_vel_out[worldid, i]
+    th = float(motor_pos_out[worldid, i])  # float(): updated in the substep loop below
+    om = float(motor_vel_out[worldid, i])
     k_s = spring_k[worldid % spring_k.shape[0], i]
     b_s = spring_b[worldid % spring_b.shape[0], i]
     J = rotor_inertia[worldid % rotor_inertia.shape[0], i]
@@ -137,25 +151,50 @@ def sea_substep_kernel(
     kp = servo_kp_out[worldid, i] * kp_scale[worldid % kp_scale.shape[0], i]
     kd = servo_kd_out[worldid, i] * kd_scale[worldid % kd_scale.shape[0], i]
 
-    tau_s = k_s * (th - q) + b_s * (om - qd)
+    K = effort_gain[worldid % effort_gain.shape[0], i]
+    B = motor_damping[worldid % motor_damping.shape[0], i]
     lim_out = sea_torque_limit(qd, peak, stall, vmax)
-    tau_out = wp.clamp(tau_s, -lim_out, lim_out)
-
-    # the servo torque, limited by the motor's envelope at its current speed; damping made implicit
-    lim_m = sea_torque_limit(om, peak, stall, vmax)
-    tau_m = wp.clamp(kp * (tgt - th) - kd * om, -lim_m, lim_m)
-    h = timestep
-    den = 1.0 + h * kd / J
-    w_star = (om + h * (kp * (tgt - th) - tau_out) / J) / den
-    if wp.abs(kp * (tgt - th) - kd * om) > lim_m:
-        den = 1.0  # saturated: the damping is inside the clamp, not an extra implicit term
-        w_star = om + h * (tau_m - tau_out) / J
-    f = h * mu / J / den
-    om_new = 0.0
-    if wp.abs(w_star) > f:
-        om_new = w_star - wp.sign(w_star) * f
-    motor_vel_out[worldid, i] = om_new
-    motor_pos_out[worldid, i] = th + h * om_new
+    # The servo's motor torque u = u_exp - D omega_m (D made implicit below). K = 0: the PD closes on
+    # the motor angle. K > 0 (HEBI's control_strategy 4): the PD on the joint angle gives an effort
+    # target tau_ref and an effort loop of gain K (feedforward 1) on the spring torque drives the
+    # motor, u = tau_ref + K (tau_ref - tau_s). B: damping on the motor velocity (a back-EMF).
+    tau_ref = wp.clamp(kp * (tgt - q) - kd * qd, -lim_out, lim_out)
+    D = kd + B
+    if K > 0.0:
+        D = K * b_s + B
+    # A stiff effort loop is faster than the physics step: the motor is integrated in `servo_substeps`
+    # steps of h / n with the joint held, and the joint gets their mean spring torque (n = 1: one step,
+    # the torque of the state at the step's start).
+    n = wp.max(servo_substeps, 1)
+    h = timestep / float(n)
+    tau_out = wp.float32(0.0)
+    tau_sum = wp.float32(0.0)
+    for _k in range(n):
+        tau_s = k_s * (th - q) + b_s * (om - qd)
+        tau_out = wp.clamp(tau_s, -lim_out, lim_out)
+        tau_sum += tau_out
+        u_exp = kp * (tgt - th)
+        if K > 0.0:
+            u_exp = (1.0 + K) * tau_ref - K * (k_s * (th - q) - b_s * qd)
+        u = u_exp - D * om
+        # the servo torque, limited by the motor's envelope at its current speed; damping made implicit
+        lim_m = sea_torque_limit(om, peak, stall, vmax)
+        tau_m = wp.clamp(u, -lim_m, lim_m)
+        den = 1.0 + h * D / J
+        w_star = (om + h * (u_exp - tau_out) / J) / den
+        if wp.abs(u) > lim_m:
+            den = 1.0  # saturated: the damping is inside the clamp, not an extra implicit term
+            w_star = om + h * (tau_m - tau_out) / J
+        f = h * mu / J / den
+        om_new = wp.float32(0.0)
+        if wp.abs(w_star) > f:
+            om_new = w_star - wp.sign(w_star) * f
+        th = th + h * om_new
+        om = om_new
+    motor_vel_out[worldid, i] = om
+    motor_pos_out[worldid, i] = th
+    if n > 1:
+        tau_out = tau_sum / float(n)
 
     ctrl_out[worldid, a] = tau_out
     tau_last_out[worldid, i] = tau_out

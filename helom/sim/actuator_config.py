@@ -49,6 +49,20 @@ class StandInConfig:
     """Motor-side servo kp relative to the actuator's (possibly randomized) kp."""
     kd_scale: float = 1.0
     """Motor-side servo kd relative to the actuator's kd."""
+    effort_gain: PerJoint = 0.0
+    """0 (the stand-in of record): the servo PD closes on the motor angle. > 0: HEBI's cascaded
+    control_strategy 4 (data/hebi_daisy/daisyLeg-Gains.xml): the PD closes on the joint angle and sets
+    an effort target, which an effort loop of this gain on the spring torque makes the spring deliver
+    (motor torque = target + gain x (target - spring torque)); HEBI's effort kp of 0.1 PWM per Nm is
+    about 3.5 (X8-9) / 6.7 (X8-16) at 35 / 67 Nm of output stall torque per unit PWM (docs/STANDIN.md)."""
+    motor_damping: PerJoint = 0.0
+    """Damping on the motor velocity, Nm s/rad at the output (a voltage-driven motor's back-EMF,
+    kt^2 / R N^2 x efficiency: about 10 (X8-9) and 38 (X8-16) with NOTES.md's motor constants); 0 in the
+    stand-in of record."""
+    servo_substeps: int = 1
+    """Motor integration steps per physics step (the joint held, its mean spring torque applied): > 1
+    for a stiff effort loop (effort_gain), whose spring-torque oscillation is faster than the physics
+    step; 1 in the stand-in of record."""
 
     def to_dict(self) -> dict:
         d = dict(self.__dict__)

@@ -85,10 +85,18 @@ class StandIn:
             "qd_max": np.asarray(vmax, np.float32),
             "kp_scale": np.full(n, cfg.kp_scale, np.float32),
             "kd_scale": np.full(n, cfg.kd_scale, np.float32),
+            "effort_gain": _per_joint(cfg.effort_gain, names, "effort_gain"),
+            "motor_damping": _per_joint(cfg.motor_damping, names, "motor_damping"),
         }
         if np.any(self.params["rotor_inertia"] <= 0):
             raise ValueError("StandInConfig.rotor_inertia: must be positive")
+        for key in ("effort_gain", "motor_damping"):
+            if np.any(self.params[key] < 0):
+                raise ValueError(f"StandInConfig.{key}: must be >= 0")
         self.timestep = h
+        self.servo_substeps = int(cfg.servo_substeps)
+        if self.servo_substeps < 1:
+            raise ValueError(f"StandInConfig.servo_substeps: {cfg.servo_substeps}, expected >= 1")
         ring = int(delay.max()) + 1
         with wp.ScopedDevice(sim.device):
             self.w_act_id = wp.array(act, dtype=int)
@@ -119,6 +127,7 @@ class StandIn:
             dim=(sim.nworld, len(self.names)),
             inputs=[
                 self.timestep,
+                self.servo_substeps,
                 self.w_act_id,
                 self.w_qposadr,
                 self.w_dofadr,
@@ -133,6 +142,8 @@ class StandIn:
                 p["qd_max"],
                 p["kp_scale"],
                 p["kd_scale"],
+                p["effort_gain"],
+                p["motor_damping"],
                 d.qpos,
                 d.qvel,
                 d.qacc_warmstart,

@@ -15,35 +15,50 @@ def _limit(v, peak, stall, vmax):
 
 
 def _reference(p, q, qd, ctrl_seq, kp, kd, h):
-    """Same model in numpy: the targets written to ctrl each step, kp/kd latched once."""
+    """Same model in numpy: the targets written to ctrl each step, kp/kd latched once; the motor in
+    p["n"] steps of h / n per physics step, the joint given their mean spring torque."""
     nw, n = q.shape[1:]
     th, om = q[0].copy(), np.zeros((nw, n))
     ring = [ctrl_seq[0].copy() for _ in range(p["L"])]
+    K, B, steps = p["K"], p["B"], p["n"]
+    D = np.where(K > 0, K * p["b"], kd) + B
+    hi = h / steps
     taus = []
     for s in range(len(q)):
         tgt_now = ctrl_seq[s]
         ring = ring[1:] + [tgt_now.copy()]
         tgt = np.take_along_axis(np.stack(ring, -1), (p["L"] - 1 - p["delay"])[None, :, None], -1)[..., 0]
-        tau_s = p["k"] * (th - q[s]) + p["b"] * (om - qd[s])
         lo = _limit(qd[s], p["peak"], p["stall"], p["vmax"])
-        tau_out = np.clip(tau_s, -lo, lo)
-        lm = _limit(om, p["peak"], p["stall"], p["vmax"])
-        u = kp * (tgt - th) - kd * om
-        sat = np.abs(u) > lm
-        den = np.where(sat, 1.0, 1 + h * kd / p["J"])
-        w = np.where(
-            sat,
-            om + h * (np.clip(u, -lm, lm) - tau_out) / p["J"],
-            (om + h * (kp * (tgt - th) - tau_out) / p["J"]) / den,
-        )
-        f = h * p["mu"] / p["J"] / den
-        om = np.where(np.abs(w) > f, w - np.sign(w) * f, 0.0)
-        th = th + h * om
-        taus.append(tau_out)
+        # K = 0: PD on the motor angle; K > 0: PD on the joint sets an effort target (strategy 4)
+        tau_ref = np.clip(kp * (tgt - q[s]) - kd * qd[s], -lo, lo)
+        acc = []
+        for _ in range(steps):
+            tau_s = p["k"] * (th - q[s]) + p["b"] * (om - qd[s])
+            tau_out = np.clip(tau_s, -lo, lo)
+            acc.append(tau_out)
+            lm = _limit(om, p["peak"], p["stall"], p["vmax"])
+            u_exp = np.where(
+                K > 0, (1 + K) * tau_ref - K * (p["k"] * (th - q[s]) - p["b"] * qd[s]), kp * (tgt - th)
+            )
+            u = u_exp - D * om
+            sat = np.abs(u) > lm
+            den = np.where(sat, 1.0, 1 + hi * D / p["J"])
+            w = np.where(
+                sat,
+                om + hi * (np.clip(u, -lm, lm) - tau_out) / p["J"],
+                (om + hi * (u_exp - tau_out) / p["J"]) / den,
+            )
+            f = hi * p["mu"] / p["J"] / den
+            om = np.where(np.abs(w) > f, w - np.sign(w) * f, 0.0)
+            th = th + hi * om
+        taus.append(acc[0] if steps == 1 else np.mean(acc, 0))
     return np.stack(taus), th, om
 
 
-def test_sea_kernel_matches_numpy():
+@pytest.mark.parametrize(("servo", "substeps"), [("motor", 1), ("effort_cascade", 1), ("effort_cascade", 4)])
+def test_sea_kernel_matches_numpy(servo, substeps):
+    """The servo on the motor angle (the stand-in of record) and HEBI's effort cascade, with a back-EMF
+    damping on some actuators, in one or several motor steps per physics step."""
     rng = np.random.default_rng(0)
     nw, n, steps, h, L = 3, 5, 40, 0.005, 3
     p = {
@@ -55,6 +70,9 @@ def test_sea_kernel_matches_numpy():
         "peak": rng.uniform(5, 40, n),
         "vmax": rng.uniform(1, 3, n),
         "L": L,
+        "K": rng.uniform(2, 7, n) if servo == "effort_cascade" else np.zeros(n),
+        "B": np.where(np.arange(n) % 2 == 1, rng.uniform(5, 20, n), 0.0),
+        "n": substeps,
     }
     p["stall"] = 2 * p["peak"]
     p["vmax"][0] = 0.0  # no curve on one actuator
@@ -92,6 +110,7 @@ def test_sea_kernel_matches_numpy():
             dim=(nw, n),
             inputs=[
                 h,
+                substeps,
                 wp.array(act_id, dtype=int),
                 wp.array(qadr, dtype=int),
                 wp.array(dof, dtype=int),
@@ -106,6 +125,8 @@ def test_sea_kernel_matches_numpy():
                 f(p["vmax"]),
                 f(np.ones(n)),
                 f(np.ones(n)),
+                f(p["K"]),
+                f(p["B"]),
                 wp.array(qpos, dtype=float),
                 wp.array(qvel, dtype=float),
                 warm,
@@ -171,3 +192,24 @@ def test_standin_step_response_is_slower(standing):
     rise = [int(np.argmax(s[:, w] > 0.15)) for w in range(2)]
     assert s[:, 0].max() > 0.15 and s[:, 1].max() > 0.15
     assert rise[1] > rise[0], f"stand-in reaches half the step at {rise[1]} vs nominal {rise[0]} steps"
+
+
+def test_effort_cascade_parameters_reach_the_kernel(standing):
+    """StandInConfig's effort gain, motor damping and servo substeps per joint type, and bad values."""
+    from helom.sim.standin import StandIn, StandInConfig
+
+    names = ["L1_J1_base", "L1_J2_shoulder", "L1_J3_elbow"]
+    cfg = StandInConfig(
+        actuators=names,
+        effort_gain={"base": 3.5, "shoulder": 6.7, "elbow": 3.5},
+        motor_damping=10.0,
+        servo_substeps=4,
+    )
+    st = StandIn(standing["sim"], cfg)
+    np.testing.assert_allclose(st.w_params["effort_gain"].numpy()[0], [3.5, 6.7, 3.5])
+    np.testing.assert_allclose(st.w_params["motor_damping"].numpy()[0], [10.0, 10.0, 10.0])
+    assert st.servo_substeps == 4
+    with pytest.raises(ValueError, match="StandInConfig.effort_gain: must be >= 0"):
+        StandIn(standing["sim"], StandInConfig(actuators=names, effort_gain=-1.0))
+    with pytest.raises(ValueError, match="StandInConfig.servo_substeps: 0"):
+        StandIn(standing["sim"], StandInConfig(actuators=names, servo_substeps=0))
