@@ -158,9 +158,10 @@ def sea_substep_kernel(
     # the motor angle. K > 0 (HEBI's control_strategy 4): the PD on the joint angle gives an effort
     # target tau_ref and an effort loop of gain K (feedforward 1) on the spring torque drives the
     # motor, u = tau_ref + K (tau_ref - tau_s). B: damping on the motor velocity (a back-EMF).
-    tau_ref = wp.clamp(kp * (tgt - q) - kd * qd, -lim_out, lim_out)
+    tau_ref = wp.float32(0.0)
     D = kd + B
     if K > 0.0:
+        tau_ref = wp.clamp(kp * (tgt - q) - kd * qd, -lim_out, lim_out)
         D = K * b_s + B
     # A stiff effort loop is faster than the physics step: the motor is integrated in `servo_substeps`
     # steps of h / n with the joint held, and the joint gets their mean spring torque (n = 1: one step,
