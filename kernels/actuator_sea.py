@@ -168,7 +168,6 @@ def sea_substep_kernel(
     # the torque of the state at the step's start).
     n = wp.max(servo_substeps, 1)
     h = timestep / float(n)
-    tau_out = wp.float32(0.0)
     tau_sum = wp.float32(0.0)
     for _k in range(n):
         tau_s = k_s * (th - q) + b_s * (om - qd)
@@ -194,8 +193,7 @@ def sea_substep_kernel(
         om = om_new
     motor_vel_out[worldid, i] = om
     motor_pos_out[worldid, i] = th
-    if n > 1:
-        tau_out = tau_sum / float(n)
+    tau_mean = tau_sum / float(n)  # exactly the one torque when n = 1
 
-    ctrl_out[worldid, a] = tau_out
-    tau_last_out[worldid, i] = tau_out
+    ctrl_out[worldid, a] = tau_mean
+    tau_last_out[worldid, i] = tau_mean

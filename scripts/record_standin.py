@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     import dataclasses
 
     env.commands.cfg = dataclasses.replace(c, resample_steps=max(1, int(round(a.hold / env.dt))))
-    driver = PolicyDriver(a.policy, a.worlds, env.obs_dims["policy"], env.device, role="controller")
+    driver = PolicyDriver(a.policy, a.worlds, env.obs_dims["policy"], env.device)  # its stage checked above
     obs = env.reset()
     driver.reset(obs["policy"])
 

@@ -51,7 +51,7 @@ def _reference(p, q, qd, ctrl_seq, kp, kd, h):
             f = hi * p["mu"] / p["J"] / den
             om = np.where(np.abs(w) > f, w - np.sign(w) * f, 0.0)
             th = th + hi * om
-        taus.append(acc[0] if steps == 1 else np.mean(acc, 0))
+        taus.append(np.mean(acc, 0))
     return np.stack(taus), th, om
 
 
