@@ -1,0 +1,98 @@
+"""scripts/bench_update.py: the PPO update of a committed run, timed on synthetic rollouts (CPU, tiny)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from importlib import import_module
+
+import pytest
+import torch
+
+from helom.rl import PPO, ActorCritic, CriticConfig, config_to_dict, planner_config
+
+bench = import_module("scripts.bench_update")
+DIMS = {"policy": 7, "critic": 11}
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory) -> str:
+    """A planner-shaped training checkpoint (two critics, L2C2 on), small networks: what a run saves."""
+    cfg = planner_config(critics=[CriticConfig(name="a"), CriticConfig(name="b")])
+    cfg = dataclasses.replace(
+        cfg, model=dataclasses.replace(cfg.model, actor_hidden_dims=[32, 16], critic_hidden_dims=[32, 16])
+    )
+    torch.manual_seed(0)
+    ppo = PPO(ActorCritic(cfg.model, DIMS, 3), cfg.ppo, cfg.l2c2)
+    path = tmp_path_factory.mktemp("run") / "model_light.pt"
+    torch.save(
+        {"format": "helom.rl.checkpoint/1", "config": config_to_dict(cfg), "alg": ppo.state_dict()}, path
+    )
+    return str(path)
+
+
+def test_rows_and_shapes_are_the_runs(ckpt, tmp_path):
+    bench.main(
+        [
+            ckpt,
+            "--num-envs",
+            "8",
+            "--repeats",
+            "1",
+            "--warmup",
+            "0",
+            "--variants",
+            "baseline,no_l2c2",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    d = json.loads((tmp_path / "bench_update.json").read_text())
+    assert [r["variant"] for r in d["rows"]] == ["baseline", "no_l2c2"]
+    assert d["obs_dims"] == DIMS and d["num_actions"] == 3 and d["critics"] == 2
+    assert d["rows"][0]["of_baseline"] == 1.0 and d["rows"][0]["mini_batches"] == 20
+    assert all(r["update_s"] > 0 for r in d["rows"])
+
+
+def flat(ppo) -> torch.Tensor:
+    return torch.cat([q.detach().flatten() for q in ppo.actor_critic.parameters()])
+
+
+def test_fused_adam_is_the_same_step(ckpt):
+    """The fused_adam variant must take the baseline's optimizer step (else its timing compares methods)."""
+    cfg, alg, dims, na = bench.load_run(bench.Path(ckpt))
+    before = flat(bench.make_ppo(cfg, alg, dims, na, "baseline", 8, torch.device("cpu")))
+    params = []
+    for v in ("baseline", "fused_adam"):
+        torch.manual_seed(3)
+        ppo = bench.make_ppo(cfg, alg, dims, na, v, 8, torch.device("cpu"))
+        bench.fill_rollout(ppo, dims, 8, torch.Generator().manual_seed(5))
+        ppo.update()
+        params.append(flat(ppo))
+    assert (params[0] - before).abs().max() > 1e-4  # the update moved the parameters
+    torch.testing.assert_close(params[1], params[0], rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--variants", "baseline,turbo"], "--variants: unknown ['turbo']"),
+        (["--profile"], "--profile writes profile.txt into --out"),
+        (["--num-envs", "0"], "--num-envs and --repeats must be at least 1"),
+    ],
+)
+def test_bad_arguments_say_which(ckpt, args, message, capsys):
+    with pytest.raises(SystemExit):
+        bench.main([ckpt, *args])
+    assert message in capsys.readouterr().err
+
+
+def test_not_a_training_checkpoint(tmp_path, capsys):
+    bad = tmp_path / "export.pt"
+    torch.save({"format": "helom.rl.checkpoint/1", "iteration": 1}, bad)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit):
+        bench.main([str(bad), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert str(bad) in err and "config" in err
+    assert not out.exists()
