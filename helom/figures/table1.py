@@ -126,10 +126,16 @@ def make(ctx: Context) -> dict:
             + "; ".join(f"{', '.join(methods)}: {path}" for path, methods in by_controller.items())
             + "."
         )
-    iters = sorted({r["iterations"] for r in rows.values() if r.get("iterations") is not None})
-    if iters:  # a table of short runs must say so where it is read
+    if any(r.get("iterations") is not None for r in rows.values()):  # a short run says so in its own row
+        ref = rows.get("helom", {}).get("iterations")
         notes.append(
-            f"Checkpoints trained for {', '.join(map(str, iters))} PPO iterations (their policy.json)."
+            "PPO iterations: what each method's exported checkpoint was trained for (its policy.json)"
+            + (
+                f"; the ablations are trained to HeLoM's {ref}: one with fewer is a run in progress, "
+                "not that method's result."
+                if ref is not None
+                else "."
+            )
         )
     # Beyond the paper: where the objects end up (median over episodes), so a method that rarely
     # succeeds still shows how far it pushed.
@@ -140,6 +146,7 @@ def make(ctx: Context) -> dict:
         "Average time (s)",
         "paper",
         "Distance to target (m), start -> end",
+        "PPO iterations",
     ]
     body = []
     for r in rows.values():
@@ -149,8 +156,9 @@ def make(ctx: Context) -> dict:
             sr, t = _fmt(r["success_rate"], 1), _fmt(r["avg_time_s"], 2)
             ge = r["goal_error"]
             dist = f"{ge['start_distance_m_median']:.2f} -> {ge['final_distance_m_median']:.2f}"
+        its = "-" if r.get("iterations") is None else str(r["iterations"])
         body.append(
-            [r["method"], sr, _fmt(r["paper_success_rate"], 1), t, _fmt(r["paper_avg_time_s"], 2), dist]
+            [r["method"], sr, _fmt(r["paper_success_rate"], 1), t, _fmt(r["paper_avg_time_s"], 2), dist, its]
         )
 
     out = ctx.out

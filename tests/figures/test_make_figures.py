@@ -68,7 +68,7 @@ def test_table1_not_trained_without_checkpoints(tmp_path, empty_root):
         assert "success_rate" not in row and "avg_time_s" not in row
     helom = next(line for line in md.splitlines() if line.startswith("| HeLoM |"))
     cells = [c.strip() for c in helom.strip("|").split("|")]
-    assert cells == ["HeLoM", "not trained", "95.6", "not trained", "12.50", "not trained"]
+    assert cells == ["HeLoM", "not trained", "95.6", "not trained", "12.50", "not trained", "-"]
     assert "16 episodes per method" in md and "not trained" in tex and "\\toprule" in tex
 
 
@@ -113,7 +113,11 @@ def test_table1_measures_a_checkpoint(tmp_path):
     )
     assert helom.split("|")[2].strip() == f"{rows['helom']['success_rate']:.1f}"
     assert rows["helom"]["iterations"] == 7
-    assert "trained for 7 PPO iterations" in (out / "table1.md").read_text()
+    assert helom.split("|")[7].strip() == "7"  # its own row says how long it trained
+    assert (
+        "PPO iterations: what each method's exported checkpoint was trained for"
+        in (out / "table1.md").read_text()
+    )
 
 
 def test_push_figures_with_an_untrained_policy(push_run):
