@@ -100,7 +100,12 @@ def make_ppo(
     ppo.load_state_dict(copy.deepcopy(alg_state))
     if variant == "fused_adam":
         fused = torch.optim.Adam(ac.parameters(), lr=ppo.learning_rate, fused=True)
-        fused.load_state_dict(ppo.optimizer.state_dict())
+        # load_state_dict takes every group option from the saved groups, "fused" too (None there):
+        # the saved groups must say fused, else the step silently runs unfused (and keeps "step" on the CPU)
+        sd = ppo.optimizer.state_dict()
+        for g in sd["param_groups"]:
+            g.update(fused=True, foreach=None)
+        fused.load_state_dict(sd)
         ppo.optimizer = fused
     ppo.init_storage(num_envs, cfg.num_steps_per_env, dims, num_actions)
     return ppo
@@ -108,17 +113,18 @@ def make_ppo(
 
 @torch.no_grad()
 def fill_rollout(ppo: PPO, dims: dict[str, int], num_envs: int, gen: torch.Generator) -> None:
-    """One rollout of random observations, rewards (one column per critic) and 1 % dones."""
+    """One rollout of random observations, rewards (one column per critic) and 1 % dones (gen: on
+    the PPO's device)."""
     device = ppo.device
     K = ppo.actor_critic.num_critics
 
     def rand(*shape: int) -> torch.Tensor:
-        return torch.randn(*shape, generator=gen, device="cpu").to(device)
+        return torch.randn(*shape, generator=gen, device=device)
 
     for _ in range(ppo.storage.num_steps):
         obs = {k: rand(num_envs, d) for k, d in dims.items()}
         ppo.act(obs)
-        dones = torch.rand(num_envs, generator=gen).to(device) < 0.01
+        dones = torch.rand(num_envs, generator=gen, device=device) < 0.01
         ppo.process_env_step(rand(num_envs, K) * 0.1, dones)
     ppo.compute_returns({k: rand(num_envs, d) for k, d in dims.items()})
 
@@ -132,7 +138,7 @@ def time_update(
     ppo: PPO, dims: dict[str, int], num_envs: int, variant: str, repeats: int, warmup: int, seed: int
 ) -> list[float]:
     """Seconds of each timed PPO.update() (the rollout refilled, untimed, before each)."""
-    gen = torch.Generator().manual_seed(seed)
+    gen = torch.Generator(device=ppo.device).manual_seed(seed)
     autocast = (
         torch.autocast(ppo.device.type, dtype=torch.bfloat16)
         if variant == "bf16"
@@ -155,12 +161,12 @@ def profile_update(ppo: PPO, dims: dict[str, int], num_envs: int, seed: int) -> 
     """torch.profiler's table of one update, the 25 most expensive operators (device time on CUDA)."""
     from torch.profiler import ProfilerActivity, profile
 
-    fill_rollout(ppo, dims, num_envs, torch.Generator().manual_seed(seed))
+    fill_rollout(ppo, dims, num_envs, torch.Generator(device=ppo.device).manual_seed(seed))
     activities = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if ppo.device.type == "cuda" else [])
     with profile(activities=activities) as prof:
         ppo.update()
         _sync(ppo.device)
-    key = "self_cuda_time_total" if ppo.device.type == "cuda" else "self_cpu_time_total"
+    key = "self_device_time_total" if ppo.device.type == "cuda" else "self_cpu_time_total"
     return prof.key_averages().table(sort_by=key, row_limit=25)
 
 

@@ -66,6 +66,7 @@ def test_fused_adam_is_the_same_step(ckpt):
     for v in ("baseline", "fused_adam"):
         torch.manual_seed(3)
         ppo = bench.make_ppo(cfg, alg, dims, na, v, 8, torch.device("cpu"))
+        assert all(bool(g["fused"]) == (v == "fused_adam") for g in ppo.optimizer.param_groups)
         bench.fill_rollout(ppo, dims, 8, torch.Generator().manual_seed(5))
         ppo.update()
         params.append(flat(ppo))
