@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import shutil
+import subprocess
+import sys
 from importlib import import_module
+from pathlib import Path
 
 import pytest
 import torch
@@ -97,3 +102,47 @@ def test_not_a_training_checkpoint(tmp_path, capsys):
     err = capsys.readouterr().err
     assert str(bad) in err and "config" in err
     assert not out.exists()
+
+
+def test_planners_sh_benchmarks_the_update_of_its_first_run(ckpt, tmp_path):
+    """BENCH_UPDATE=1: planners.sh times the first run's update on its newest checkpoint into $OUT."""
+    root = Path(__file__).resolve().parents[1]
+    dev = tmp_path / "scripts/device"
+    dev.mkdir(parents=True)
+    for name in ("planners.sh", "eval_planner.sh", "seed_parent.sh"):
+        shutil.copy(root / "scripts/device" / name, dev / name)
+    shutil.copy(root / "scripts/bench_update.py", tmp_path / "scripts/bench_update.py")
+    (dev / "env.sh").write_text(
+        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
+    )
+    (dev / "runs.sh").write_text(":\n")  # training is not what this test is about
+    run = tmp_path / "runs/planner_no_phase_weights"
+    run.mkdir(parents=True)
+    shutil.copy(ckpt, run / "model_800.pt")
+    out = tmp_path / "out"
+    out.mkdir()
+    env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "DEVICE": "cpu"}
+    env.update(PLANNERS="planner_no_phase_weights", EVAL="0", BENCH_UPDATE="1")
+    env["BENCH_UPDATE_ARGS"] = "--num-envs 8 --repeats 1 --warmup 0 --variants baseline"
+    r = subprocess.run(
+        ["bash", "scripts/device/planners.sh"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    d = json.loads((out / "bench_update/bench_update.json").read_text())
+    assert d["checkpoint"].endswith("model_800.pt") and [row["variant"] for row in d["rows"]] == ["baseline"]
+    assert "Name" in (out / "bench_update/profile.txt").read_text()  # torch.profiler's table
+    shutil.rmtree(run)
+    r = subprocess.run(
+        ["bash", "scripts/device/planners.sh"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert "BENCH_UPDATE: no checkpoint of planner_no_phase_weights" in r.stdout, r.stdout + r.stderr

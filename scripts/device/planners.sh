@@ -12,6 +12,8 @@
 #   PLANNERS=planner_tilt_penalty_no_entropy_bonus SNAPSHOTS=1 MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh
 #     (then, on the warm machine: python scripts/push_vs_time.py /tmp/runs/NAME/snapshots --out $OUT/pvt \
 #      --episodes 1000 --disturb --every 100 --device cuda; $OUT/pvt/selected is the snapshot to report)
+#   PLANNERS=planner_no_phase_weights MINUTES=8 EVAL=0 BENCH_UPDATE=1 bash scripts/device/planners.sh   (and then
+#     the PPO update's benchmark on the run's newest checkpoint: $OUT/bench_update/, issue 13)
 #   MINUTES=8.3 EVAL=0 bash scripts/device/planners.sh   # train only; then, on the warm machine:
 #   RUN=planner EVAL_S=80 EVAL_ROBUST_S=100 EVAL_IRREGULAR_S=300 bash scripts/device/eval_planner.sh
 set -uo pipefail
@@ -92,4 +94,17 @@ bash scripts/device/runs.sh "${runs[@]}"
 # Table I and robustness of the first run of PLANNERS (HeLoM's by default; a variant under its own name).
 # EVAL=0 leaves them to a later evaluation-only call (eval_planner.sh), so this call trains longer.
 if [ "${EVAL:-1}" = 0 ]; then save_warp_cache; else RUN=${planners[0]} CONTROLLER=$C bash scripts/device/eval_planner.sh; fi
+# BENCH_UPDATE=1: then, on the same machine, the first run's PPO update timed as trained and one change at
+# a time on its newest checkpoint (scripts/bench_update.py, issue 13: a few updates per variant, and a profiled one),
+# into $OUT/bench_update/; BENCH_UPDATE_ARGS adds arguments (e.g. --variants), BENCH_UPDATE_S bounds it.
+if [ -n "${BENCH_UPDATE:-}" ]; then
+  ck=$(ls -t "$R/${planners[0]}"/model_*.pt 2>/dev/null | head -1)
+  if [ -n "$ck" ]; then
+    # shellcheck disable=SC2086  # BENCH_UPDATE_ARGS is a word list on purpose
+    timeout "${BENCH_UPDATE_S:-150}" python scripts/bench_update.py "$ck" --device "${DEVICE:-cuda}" --profile \
+      --out "$OUT/bench_update" ${BENCH_UPDATE_ARGS:-} 2>&1 | grep -v "^\s*$" | tail -12
+  else
+    echo "BENCH_UPDATE: no checkpoint of ${planners[0]} in $R/${planners[0]}"
+  fi
+fi
 ls -la "$OUT"
