@@ -1,4 +1,5 @@
-"""scripts/bench_update.py: the PPO update of a committed run, timed on synthetic rollouts (CPU, tiny)."""
+"""scripts/bench_update.py: the PPO update of a training checkpoint timed on synthetic rollouts (CPU,
+tiny), alone and through planners.sh BENCH_UPDATE=1."""
 
 from __future__ import annotations
 
@@ -7,12 +8,12 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 from importlib import import_module
 from pathlib import Path
 
 import pytest
 import torch
+from device_stubs import stub_device_tree
 
 from helom.rl import PPO, ActorCritic, CriticConfig, config_to_dict, planner_config
 
@@ -106,21 +107,11 @@ def test_not_a_training_checkpoint(tmp_path, capsys):
 
 def test_planners_sh_benchmarks_the_update_of_its_first_run(ckpt, tmp_path):
     """BENCH_UPDATE=1: planners.sh times the first run's update on its newest checkpoint into $OUT."""
-    root = Path(__file__).resolve().parents[1]
-    dev = tmp_path / "scripts/device"
-    dev.mkdir(parents=True)
-    for name in ("planners.sh", "eval_planner.sh", "seed_parent.sh"):
-        shutil.copy(root / "scripts/device" / name, dev / name)
-    shutil.copy(root / "scripts/bench_update.py", tmp_path / "scripts/bench_update.py")
-    (dev / "env.sh").write_text(
-        f"export PATH={Path(sys.executable).parent}:$PATH\nsave_warp_cache() {{ :; }}\n"
-    )
-    (dev / "runs.sh").write_text(":\n")  # training is not what this test is about
+    out = stub_device_tree(tmp_path, "planners.sh")  # runs.sh stubbed: training is not tested here
+    shutil.copy(Path(__file__).resolve().parents[1] / "scripts/bench_update.py", tmp_path / "scripts")
     run = tmp_path / "runs/planner_no_phase_weights"
     run.mkdir(parents=True)
     shutil.copy(ckpt, run / "model_800.pt")
-    out = tmp_path / "out"
-    out.mkdir()
     env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "DEVICE": "cpu"}
     env.update(PLANNERS="planner_no_phase_weights", EVAL="0", BENCH_UPDATE="1")
     env["BENCH_UPDATE_ARGS"] = "--num-envs 8 --repeats 1 --warmup 0 --variants baseline"

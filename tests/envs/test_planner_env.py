@@ -1,15 +1,15 @@
-"""PlannerEnv (helom/envs/planner/) on Warp's CPU device (build_planner: tests/train/).
+"""PlannerEnv (helom/envs/planner/) on Warp's CPU device (build_planner: tests/train/): shapes, the
+action mapping, resets, outcomes, probes, objects, state and progress checkpoints, friction, non-finite
+worlds. The disturbance: test_planner_disturb.py; graph against eager steps: test_planner_graph.py.
 
 The frozen controller is a small random network exported exactly as `OnPolicyRunner.export` does
-(TorchScript + sidecar with the Controller task's export_info), so the loading path is the real one.
+(tests/envs/planner_common.py), so the loading path is the real one.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
-import warnings
 from pathlib import Path
 
 import mujoco
@@ -17,9 +17,12 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
+from planner_common import N, export_random_controller
+from planner_common import to_np as _np
+from planner_common import wrap as _wrap
+from planner_common import yaw as _yaw
 
 from helom import ASSETS
-from helom.envs.controller import ControllerEnv, ControllerEnvConfig
 from helom.envs.planner import (
     OUTCOME_FALL,
     OUTCOME_SUCCESS,
@@ -30,17 +33,11 @@ from helom.envs.planner import (
     PlannerEnvConfig,
 )
 from helom.envs.planner_train import load_frozen_policy
-from helom.model.scene import SceneConfig
 from helom.objects import BOX, ObjectParams, ObjectRanges, object_batch_arrays
-from helom.rl.config import controller_config
 from helom.rl.env import check_env
-from helom.rl.estimator import DreamWaQEstimator
-from helom.rl.export import export_policy
-from helom.rl.models import ActorCritic
 from kernels.planner_obs import pack_object_params
-from kernels.planner_rewards import PLANNER_REWARD_TERMS, PlannerTerminationConfig
+from kernels.planner_rewards import PLANNER_REWARD_TERMS
 
-N = 4
 COL = {name: k for k, name in enumerate(PLANNER_REWARD_TERMS)}
 
 
@@ -51,38 +48,12 @@ def _torch_threads():
 
 @pytest.fixture(scope="module")
 def controller_dir(tmp_path_factory) -> Path:
-    """A random controller (DreamWaQ estimator, H = 11) exported with the Controller task's sidecar."""
-    torch.manual_seed(0)
-    cenv = ControllerEnv(ControllerEnvConfig(num_envs=1), SceneConfig(with_object=False))
-    cfg = controller_config()
-    model = dataclasses.replace(cfg.model, actor_hidden_dims=[32], critic_hidden_dims=[32])
-    est_cfg = dataclasses.replace(cfg.estimator, encoder_hidden_dims=[32], decoder_hidden_dims=[32])
-    est = DreamWaQEstimator(est_cfg, cenv.obs_dims["policy"])
-    ac = ActorCritic(model, cenv.obs_dims, cenv.num_actions, est.output_dim)
-    out = tmp_path_factory.mktemp("controller")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # "ONNX export skipped" where the onnx package is absent
-        export_policy(ac, est, out, env_info=cenv.export_info())
-    return out
+    return export_random_controller(tmp_path_factory.mktemp("controller"))
 
 
 @pytest.fixture(scope="module")
 def env(controller_dir) -> PlannerEnv:
     return PlannerEnv(PlannerEnvConfig(num_envs=N, seed=3), load_frozen_policy(controller_dir))
-
-
-def _np(t: torch.Tensor) -> np.ndarray:
-    return t.detach().cpu().numpy().astype(np.float64)
-
-
-def _yaw(q: np.ndarray) -> np.ndarray:
-    """ZYX yaw of (w, x, y, z) quaternions (..., 4)."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def _expected_command(env: PlannerEnv, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -330,106 +301,6 @@ def test_timeout_is_bootstrapped(env):
     assert done[3] and extras["time_outs"][3] and not extras["time_outs"][:3].any()
 
 
-def test_disturbance_shifts_and_turns_the_object(env):
-    env.reset()
-    env.step(torch.zeros(N, 9))
-    qpos0 = _np(env.core.sim.t.qpos)
-    oq = env.object_qposadr
-    env.disturbed.zero_()
-    env.disturb_midway(seed=1, fraction=100.0)  # fires at once
-    qpos1 = _np(env.core.sim.t.qpos)
-    assert (env.disturbed.numpy() == 1).all()
-    shift = qpos1[:, oq : oq + 2] - qpos0[:, oq : oq + 2]
-    # shift = sideways (perpendicular to object -> target) + k 5 cm away from the robot base, k in 0..8
-    to_target = _np(env.target_t[:, :2]) - qpos0[:, oq : oq + 2]
-    perp = np.stack([-to_target[:, 1], to_target[:, 0]], 1) / np.linalg.norm(to_target, axis=1)[:, None]
-    bq = env.core.base_qposadr
-    away = qpos0[:, oq : oq + 2] - qpos0[:, bq : bq + 2]
-    away /= np.linalg.norm(away, axis=1)[:, None]
-    for w in range(N):
-        side, k = np.linalg.solve(np.stack([perp[w], 0.05 * away[w]], 1), shift[w])
-        assert 0.2 - 1e-4 <= abs(side) <= 0.4 + 1e-4
-        assert abs(k - round(k)) < 1e-3 and 0 <= round(k) <= 8
-    turn = np.abs(_wrap(_yaw(qpos1[:, oq + 3 : oq + 7]) - _yaw(qpos0[:, oq + 3 : oq + 7])))
-    assert ((turn >= math.radians(20) - 1e-4) & (turn <= math.radians(45) + 1e-4)).all()
-    env.disturb_midway(seed=1, fraction=100.0)  # once per arming
-    np.testing.assert_allclose(_np(env.core.sim.t.qpos), qpos1)
-
-
-def test_training_episodes_meet_the_disturbance_at_their_share(controller_dir, env):
-    # PlannerEnvConfig.disturb_prob: armed per episode at reset, applied inside the step (at the
-    # latest at step 400); the evaluations' env (disturb_prob 0) never arms nor fires it itself
-    with pytest.raises(ValueError, match="PlannerEnvConfig.disturb_prob: 1.5"):
-        PlannerEnv(PlannerEnvConfig(num_envs=N, disturb_prob=1.5), load_frozen_policy(controller_dir))
-    denv = PlannerEnv(
-        PlannerEnvConfig(num_envs=N, seed=3, disturb_prob=1.0), load_frozen_policy(controller_dir)
-    )
-    denv.reset()
-    assert (denv.disturbed.numpy() == 0).all() and (denv.disturb_draw.numpy() == 1).all()
-    oq = denv.object_qposadr
-    denv.episode_step.assign(np.full(N, 398, np.int32))  # the next step is the 399th: not yet
-    denv.step(torch.zeros(N, 9))
-    assert (denv.disturbed.numpy() == 0).all()
-    before = _np(denv.core.sim.t.qpos)[:, oq : oq + 2]
-    obs, *_ = denv.step(torch.zeros(N, 9))
-    moved = np.linalg.norm(_np(denv.core.sim.t.qpos)[:, oq : oq + 2] - before, axis=1)
-    assert (denv.disturbed.numpy() == 1).all() and (moved >= 0.2 - 1e-4).all()
-    # the step's observation already sees the moved object: recomputed from the state, it is the same
-    seen = obs["policy"].clone()
-    denv.observe()
-    np.testing.assert_allclose(_np(denv.obs.obs_torch), _np(seen), atol=1e-6)
-    # a share of the episodes: about half of 64 new episodes armed at 0.5, drawn anew at each reset
-    half = PlannerEnv(
-        PlannerEnvConfig(num_envs=64, seed=3, disturb_prob=0.5), load_frozen_policy(controller_dir)
-    )
-    half.reset()
-    first = half.disturbed.numpy().copy()
-    assert 20 <= (first == 0).sum() <= 44 and (half.disturb_draw.numpy() == 1).all()
-    half.reset()
-    assert (half.disturb_draw.numpy() == 2).all() and (half.disturbed.numpy() != first).any()
-    # disturb_prob 0 (every evaluation): resets leave the flag and the draw counter alone
-    env.disturbed.fill_(1)
-    env.reset()
-    env.step(torch.zeros(N, 9))
-    assert (env.disturbed.numpy() == 1).all() and (env.disturb_draw.numpy() == 0).all()
-
-
-def test_disturbance_lands_clear_of_the_front_feet():
-    # One world, kernels alone: base at the origin, a 0.4 x 0.35 box at (1, 0), target (3, 0), the
-    # sideways jump 0.3 m, no turn; two point probes ("feet"). A probe by the drawn spot sends the
-    # object to the other side; probes on both sides, further away.
-    from helom.envs.planner.disturb import disturb_object_midway
-
-    def land(feet, turn=0.0):
-        qpos = np.zeros((1, 14), np.float32)
-        qpos[0, 3] = qpos[0, 10] = 1.0  # unit quaternions
-        qpos[0, 7] = 1.0
-        q = wp.array(qpos, dtype=float)
-        xpos = wp.array(np.array([[[x, y, 0.02] for x, y in feet]], np.float32), dtype=wp.vec3)
-        probes = [wp.array([0, 1], dtype=int), wp.zeros(2, dtype=wp.vec3), wp.zeros(2, dtype=float)]
-        ins = [5, 0, 7, 6, *probes, 100.0, 400, wp.vec2(0.3, 0.3), wp.vec2(turn, turn)]
-        ins += [0.05, 0.05, 8, wp.array([[3.0, 0.0, 0.0]], dtype=float), wp.array([2.0], dtype=float)]
-        size = wp.array([wp.vec3(0.4, 0.35, 0.5)], dtype=wp.vec3)
-        ins += [wp.array([10], dtype=int), wp.array([0], dtype=int), size, wp.zeros(1, dtype=int)]
-        outs = [q, wp.zeros((1, 12), dtype=float), wp.zeros(1, dtype=int)]
-        xmat = wp.array(np.tile(np.eye(3, dtype=np.float32), (1, 2, 1, 1)), dtype=wp.mat33)
-        wp.launch(disturb_object_midway, dim=1, inputs=[*ins, xpos, xmat], outputs=outs)
-        return q.numpy()[0, 7:9]
-
-    free = land([(-1.0, 0.0), (-1.0, 0.1)])  # feet far behind: the drawn side, as drawn
-    np.testing.assert_allclose([free[0], abs(free[1])], [1.0, 0.3], atol=1e-5)
-    np.testing.assert_allclose(land([(0.9, 0.3), (-1.0, 0.0)]), [1.0, -0.3], atol=1e-5)  # +y blocked
-    np.testing.assert_allclose(land([(-1.0, 0.0), (0.9, -0.3)]), [1.0, 0.3], atol=1e-5)  # -y blocked
-    both = land([(0.78, 0.3), (0.78, -0.3)])  # both sides blocked until 5 cm further away
-    np.testing.assert_allclose([both[0], abs(both[1])], [1.05, 0.3], atol=1e-5)
-    # the landing check uses the turned footprint: 5.5 cm behind the box turned 90 deg (its 0.35 m side
-    # along x) is clear, 3 cm behind the unturned one is not (it goes 5 cm further away)
-    wide = [(0.77, 0.3), (0.77, -0.3)]
-    np.testing.assert_allclose(land(wide)[0], 1.05, atol=1e-5)
-    turned = land(wide, turn=math.pi / 2)
-    np.testing.assert_allclose([turned[0], abs(turned[1])], [1.0, 0.3], atol=1e-5)
-
-
 def test_robot_probes_cover_every_collision_geom(env):
     from helom.envs.planner.disturb import RobotProbes
 
@@ -559,58 +430,6 @@ def test_progress_state_keeps_the_curriculum_and_skips_other_shapes(env):
     torch.testing.assert_close(c.level_torch.cpu(), before["curriculum_level"])
 
 
-class _FailingCapture:
-    """Stands in for wp.ScopedCapture where a capture fails (e.g. a host sync inside the step)."""
-
-    def __init__(self, *args, **kwargs):
-        pass
-
-    def __enter__(self):
-        raise RuntimeError("capture invalidated")
-
-    def __exit__(self, *exc):
-        return False
-
-
-@pytest.mark.parametrize("fail", [False, True], ids=["captured", "capture_fails"])
-def test_graph_steps_match_eager_steps(controller_dir, monkeypatch, fail):
-    """The step run from graphs (Warp's CPU graphs here: the "segments" mode, the network eager between
-    the captured Warp parts) gives bit-identical states; a failed capture costs a warning, not the run,
-    and the step's work is still done once per call."""
-    policy = load_frozen_policy(controller_dir)
-    cfg = PlannerEnvConfig(
-        num_envs=N,
-        seed=5,
-        termination=PlannerTerminationConfig(episode_length_s=0.06),
-        stagger_episodes=False,  # every world resets on the same step (below)
-    )
-    a = torch.randn(5, N, 9, generator=torch.Generator().manual_seed(2))
-    runs = []
-    for graph in (False, True):
-        monkeypatch.setenv("HELOM_CUDA_GRAPH", "cpu" if graph else "1")
-        e = PlannerEnv(cfg, policy)
-        assert e.graph_mode == ("segments" if graph else "eager")
-        e.reset()
-        states = []
-        for k in range(5):  # 3-step episodes: every world resets at the third step
-            if graph and fail and k == 0:
-                monkeypatch.setattr(wp, "ScopedCapture", _FailingCapture)
-                with pytest.warns(RuntimeWarning, match="'segments' capture failed"):
-                    e.step(a[k])
-                assert e.graph_mode == "eager" and not e.uses_cuda_graphs
-                monkeypatch.undo()
-                continue
-            obs, rew, done, _ = e.step(a[k])
-            states.append([x.clone() for x in (obs["critic"], rew, done, e.core.sim.t.qpos)])
-        if graph and not fail:
-            assert e.graph_mode == "segments"
-        runs.append(states[-4:])
-    assert any(bool(s[2].all()) for s in runs[0])  # the compared window holds a reset
-    for xs, ys in zip(*runs, strict=True):
-        for x, y in zip(xs, ys, strict=True):
-            torch.testing.assert_close(x, y, rtol=0, atol=0)
-
-
 def test_average_friction_combine_sets_the_object_ground_contact(controller_dir):
     """friction_combine="average" (PhysX's rule): the object-ground contacts MuJoCo builds carry
     (mu_object + mu_ground) / 2, while the privileged observation keeps mu_object; "max" is MuJoCo's."""
@@ -651,52 +470,3 @@ def test_nonfinite_world_ends_as_a_fall_and_is_reset(env):
     assert torch.isfinite(obs["critic"]).all() and torch.isfinite(env.core.sim.t.qpos).all()
     assert int(env.episode_step_t[1]) == 0 and bool(env.fresh_t[1])
     assert all(torch.isfinite(v).all() for v in extras["episode"].values())
-
-
-def _eager_then_graph(monkeypatch, cfg, policy, steps: int, prepare=lambda e: None) -> list[PlannerEnv]:
-    """The same seeded steps eager and as CUDA graph(s); their observations, rewards, dones and states
-    agree. `prepare(env)` runs after reset (a scripted state). Returns the two envs."""
-    a = torch.randn(steps, N, 9, generator=torch.Generator().manual_seed(2)).cuda()
-    runs, envs = [], []
-    for graph in (False, True):
-        monkeypatch.setenv("HELOM_CUDA_GRAPH", "1" if graph else "0")
-        e = PlannerEnv(cfg, policy)
-        e.reset()
-        prepare(e)
-        out = []
-        for k in range(steps):
-            obs, rew, done, _ = e.step(a[k])
-            out.append([t.detach().cpu().clone() for t in (obs["critic"], rew, done, e.core.sim.t.qpos)])
-        assert e.uses_cuda_graphs == graph
-        runs.append(out)
-        envs.append(e)
-    for xs, ys in zip(*runs, strict=True):
-        for x, y in zip(xs, ys, strict=True):
-            torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-4)
-    return envs
-
-
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
-def test_cuda_whole_planner_step_is_one_graph(controller_dir, monkeypatch):
-    """On a GPU the whole step (planner kernels, frozen network, physics) is one torch CUDA graph and
-    steps as the eager launches do."""
-    cfg = PlannerEnvConfig(
-        num_envs=N, seed=5, device="cuda", termination=PlannerTerminationConfig(episode_length_s=0.06)
-    )
-    eager, graph = _eager_then_graph(monkeypatch, cfg, load_frozen_policy(controller_dir, "cuda"), 5)
-    assert eager.graph_mode == "eager" and graph.graph_mode == "graph"
-
-
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
-def test_cuda_training_disturbance_inside_the_graph(controller_dir, monkeypatch):
-    """With disturb_prob the disturbance runs inside the captured step and moves the objects as the
-    eager step does."""
-    cfg = PlannerEnvConfig(num_envs=N, seed=5, device="cuda", disturb_prob=1.0)
-
-    def near_the_latest_step(e):  # the disturbance fires at step 400
-        e.episode_step.assign(np.full(N, 398, np.int32))
-
-    envs = _eager_then_graph(
-        monkeypatch, cfg, load_frozen_policy(controller_dir, "cuda"), 4, near_the_latest_step
-    )
-    assert all((e.disturbed.numpy() == 1).all() for e in envs)
