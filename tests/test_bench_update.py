@@ -115,25 +115,16 @@ def test_planners_sh_benchmarks_the_update_of_its_first_run(ckpt, tmp_path):
     env = {**os.environ, "OUT": str(out), "RUNS_ROOT": str(tmp_path / "runs"), "DEVICE": "cpu"}
     env.update(PLANNERS="planner_no_phase_weights", EVAL="0", BENCH_UPDATE="1")
     env["BENCH_UPDATE_ARGS"] = "--num-envs 8 --repeats 1 --warmup 0 --variants baseline"
-    r = subprocess.run(
-        ["bash", "scripts/device/planners.sh"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+
+    def planners() -> subprocess.CompletedProcess:
+        cmd = ["bash", "scripts/device/planners.sh"]
+        return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+
+    r = planners()
     assert r.returncode == 0, r.stdout + r.stderr
     d = json.loads((out / "bench_update/bench_update.json").read_text())
     assert d["checkpoint"].endswith("model_800.pt") and [row["variant"] for row in d["rows"]] == ["baseline"]
     assert "Name" in (out / "bench_update/profile.txt").read_text()  # torch.profiler's table
     shutil.rmtree(run)
-    r = subprocess.run(
-        ["bash", "scripts/device/planners.sh"],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    r = planners()
     assert "BENCH_UPDATE: no checkpoint of planner_no_phase_weights" in r.stdout, r.stdout + r.stderr

@@ -5,29 +5,18 @@ where the object lands relative to the front feet. Inside a CUDA graph: test_pla
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 import warp as wp
-from planner_common import N, export_random_controller
+from planner_common import N
 from planner_common import to_np as _np
 from planner_common import wrap as _wrap
 from planner_common import yaw as _yaw
 
 from helom.envs.planner import PlannerEnv, PlannerEnvConfig
 from helom.envs.planner_train import load_frozen_policy
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _torch_threads():
-    torch.set_num_threads(1)
-
-
-@pytest.fixture(scope="module")
-def controller_dir(tmp_path_factory) -> Path:
-    return export_random_controller(tmp_path_factory.mktemp("controller"))
 
 
 @pytest.fixture(scope="module")

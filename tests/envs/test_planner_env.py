@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 import torch
 import warp as wp
-from planner_common import N, export_random_controller
+from planner_common import N
 from planner_common import to_np as _np
 from planner_common import wrap as _wrap
 from planner_common import yaw as _yaw
@@ -39,16 +38,6 @@ from kernels.planner_obs import pack_object_params
 from kernels.planner_rewards import PLANNER_REWARD_TERMS
 
 COL = {name: k for k, name in enumerate(PLANNER_REWARD_TERMS)}
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _torch_threads():
-    torch.set_num_threads(1)
-
-
-@pytest.fixture(scope="module")
-def controller_dir(tmp_path_factory) -> Path:
-    return export_random_controller(tmp_path_factory.mktemp("controller"))
 
 
 @pytest.fixture(scope="module")

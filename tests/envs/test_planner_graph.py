@@ -4,27 +4,15 @@ disturbance inside it."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
 import warp as wp
-from planner_common import N, export_random_controller
+from planner_common import N
 
 from helom.envs.planner import PlannerEnv, PlannerEnvConfig
 from helom.envs.planner_train import load_frozen_policy
 from kernels.planner_rewards import PlannerTerminationConfig
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _torch_threads():
-    torch.set_num_threads(1)
-
-
-@pytest.fixture(scope="module")
-def controller_dir(tmp_path_factory) -> Path:
-    return export_random_controller(tmp_path_factory.mktemp("controller"))
 
 
 class _FailingCapture:
