@@ -409,17 +409,24 @@ def _check_policy(sc: Sidecar, policy: dict[str, Any], where: str) -> None:
 # Files
 
 
-def read_sidecar(path: str | Path) -> Sidecar:
-    """Read and validate a sidecar file; raises SidecarError naming the file and the field."""
+def load_sidecar_json(path: str | Path) -> Any:
+    """The parsed JSON of a sidecar file, unvalidated (any stage's: a planner's too); raises
+    SidecarError naming the file when it cannot be read or is not JSON."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as e:
         raise SidecarError(f"{path}: cannot read sidecar ({e.strerror or e})") from e
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as e:
         raise SidecarError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from e
+
+
+def read_sidecar(path: str | Path) -> Sidecar:
+    """Read and validate a sidecar file; raises SidecarError naming the file and the field."""
+    path = Path(path)
+    data = load_sidecar_json(path)
     if not isinstance(data, dict):
         raise SidecarError(f"{path}: expected a JSON object at the top level, got {type(data).__name__}")
     fmt = data.get("format")

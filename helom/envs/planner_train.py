@@ -14,6 +14,7 @@ from pathlib import Path
 
 import torch
 
+from helom.deploy.sidecar import load_sidecar_json
 from helom.envs.planner import FrozenPolicy
 from helom.envs.roles import require_role
 from helom.rl.checkpoint_io import load_checkpoint
@@ -58,7 +59,7 @@ def load_frozen_policy(
     device = torch.device(device)
     if _is_torchscript(path):
         sidecar_path = path.with_suffix(".json")
-        info = json.loads(sidecar_path.read_text()) if sidecar_path.is_file() else {}
+        info = load_sidecar_json(sidecar_path) if sidecar_path.is_file() else {}
         if role is not None:
             require_role(info, str(sidecar_path), role)
         with warnings.catch_warnings():

@@ -3,11 +3,11 @@ reset on done, under inference mode. Used by evaluation scripts and by the Plann
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import torch
 
+from helom.deploy.sidecar import load_sidecar_json
 from helom.envs.roles import require_obs_dim, require_role
 from helom.rl.history import ObservationHistory
 
@@ -31,7 +31,7 @@ class PolicyDriver:
         sidecar = policy_path.with_suffix(".json")
         if not sidecar.is_file():
             raise FileNotFoundError(f"{sidecar}: the policy's JSON sidecar is missing")
-        self.info = json.loads(sidecar.read_text())
+        self.info = load_sidecar_json(sidecar)
         if role is not None:
             require_role(self.info, str(sidecar), role)
         require_obs_dim(self.info, str(sidecar), obs_dim)

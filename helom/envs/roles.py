@@ -8,19 +8,19 @@ instead. Runner checkpoints carry no sidecar environment and are not checked (th
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from helom.deploy.contract import SidecarError
+from helom.deploy.sidecar import load_sidecar_json
 
 ROLES = ("controller", "planner")
 """The two stages of the hierarchy."""
 
-_MARK = {"planner": "env.action_to_command", "controller": "env.joint_names"}
-"""The sidecar field that only that stage's export writes (helom/envs/planner/stats.py and the
-controller's helom.deploy sidecar)."""
+_MARK = {"planner": "action_to_command", "controller": "joint_names"}
+"""The sidecar `env` field that only that stage's export writes (helom/envs/planner/stats.py and the
+controller's helom.deploy sidecar), in the order they are looked for."""
 
 
 def policy_role(info: Mapping[str, Any]) -> str | None:
@@ -29,11 +29,7 @@ def policy_role(info: Mapping[str, Any]) -> str | None:
     env = info.get("env") if isinstance(info, Mapping) else None
     if not isinstance(env, Mapping):
         return None
-    if "action_to_command" in env:
-        return "planner"
-    if "joint_names" in env:
-        return "controller"
-    return None
+    return next((role for role, field in _MARK.items() if field in env), None)
 
 
 def require_role(info: Mapping[str, Any], where: str, role: str) -> None:
@@ -43,7 +39,7 @@ def require_role(info: Mapping[str, Any], where: str, role: str) -> None:
     found = policy_role(info)
     if found is not None and found != role:
         raise SidecarError(
-            f"{where}: {_MARK[found]}: this is a {found} policy, where a {role} policy is expected"
+            f"{where}: env.{_MARK[found]}: this is a {found} policy, where a {role} policy is expected"
         )
 
 
@@ -61,10 +57,4 @@ def require_file_role(policy: str | Path, role: str) -> None:
     """`require_role` on the sidecar beside an exported `policy` (.pt), when there is one."""
     sidecar = Path(policy).with_suffix(".json")
     if sidecar.is_file():
-        try:
-            info = json.loads(sidecar.read_text())
-        except json.JSONDecodeError as e:
-            raise SidecarError(
-                f"{sidecar}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})"
-            ) from e
-        require_role(info, str(sidecar), role)
+        require_role(load_sidecar_json(sidecar), str(sidecar), role)

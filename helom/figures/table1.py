@@ -127,16 +127,12 @@ def make(ctx: Context) -> dict:
             + "."
         )
     if any(r.get("iterations") is not None for r in rows.values()):  # a short run says so in its own row
+        note = "PPO iterations: what each method's exported checkpoint was trained for (its policy.json)"
         ref = rows.get("helom", {}).get("iterations")
-        notes.append(
-            "PPO iterations: what each method's exported checkpoint was trained for (its policy.json)"
-            + (
-                f"; the ablations are trained to HeLoM's {ref}: one with fewer is a run in progress, "
-                "not that method's result."
-                if ref is not None
-                else "."
-            )
-        )
+        if ref is not None:
+            note += f"; the ablations are trained to HeLoM's {ref}: one with fewer is a run in progress, "
+            note += "not that method's result"
+        notes.append(note + ".")
     # Beyond the paper: where the objects end up (median over episodes), so a method that rarely
     # succeeds still shows how far it pushed.
     header = [
