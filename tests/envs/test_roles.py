@@ -89,3 +89,17 @@ def test_train_refuses_a_planner_as_controller(tmp_path):
     with pytest.raises(SystemExit, match="env.action_to_command: this is a planner policy"):
         import_module("scripts.train").main([*argv, "--num-envs", "2", "--log-dir", str(tmp_path / "run")])
     assert not (tmp_path / "run").exists()
+
+
+def test_a_broken_sidecar_names_its_file_and_line(tmp_path):
+    """load_frozen_policy and PolicyDriver read a sidecar as read_sidecar does (load_sidecar_json)."""
+    import shutil
+
+    from helom.envs.planner_train import load_frozen_policy
+
+    policy = tmp_path / "policy.pt"
+    shutil.copy(CONTROLLER, policy)
+    policy.with_suffix(".json").write_text('{"env": {"joint_names": [}')
+    for load in (lambda: load_frozen_policy(policy), lambda: PolicyDriver(policy, 2, 81, "cpu")):
+        with pytest.raises(SidecarError, match=r"policy.json: not valid JSON \(line 1, column 26"):
+            load()
