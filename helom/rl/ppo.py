@@ -19,6 +19,45 @@ def _masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     return (x * w).sum() / w.sum().clamp(min=1.0)
 
 
+def l2c2_virtual_obs(
+    obs: dict[str, torch.Tensor], next_obs: dict[str, torch.Tensor], keys: list[str], u: torch.Tensor
+) -> dict[str, torch.Tensor]:
+    """L2C2's virtual state s_bar = s_t + u (s_{t+1} - s_t) for every observation key in `keys`."""
+    return {k: obs[k] + u * (next_obs[k] - obs[k]) for k in keys}
+
+
+def forward_with_virtual(
+    model: ActorCritic,
+    obs: dict[str, torch.Tensor],
+    bar: dict[str, torch.Tensor],
+    actor_extra: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(mean, values) at s_t and (mean_bar, values_bar) at s_bar with one pass per network over both
+    batches stacked: the same products as two passes, half the kernel launches (the PPO update on the
+    GPU is a third launch gaps, docs/PERFORMANCE.md). The estimator input is held at its step-t value."""
+    B = obs[model.actor_obs_key].shape[0]
+    both = {k: torch.cat([obs[k], bar[k]]) for k in model.obs_keys}
+    extra = None if actor_extra is None else torch.cat([actor_extra, actor_extra])
+    mean2 = model.action_mean(both[model.actor_obs_key], extra)
+    values2 = model.values(both)
+    return mean2[:B], values2[:B], mean2[B:], values2[B:]
+
+
+def l2c2_distances(
+    mean: torch.Tensor,
+    mean_bar: torch.Tensor,
+    values: torch.Tensor,
+    values_bar: torch.Tensor,
+    valid: torch.Tensor,
+    lambda_pi: float,
+    lambda_V: float,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(L_smooth, D_pi mean, D_V mean) from the network outputs at s_t and s_bar (l2c2_smoothness_loss)."""
+    D_pi = _masked_mean((mean - mean_bar).square().sum(-1), valid)
+    D_V = _masked_mean((values - values_bar).square().sum(-1), valid)
+    return lambda_pi * D_pi + lambda_V * D_V, D_pi, D_V
+
+
 def l2c2_smoothness_loss(
     model: ActorCritic,
     obs: dict[str, torch.Tensor],
@@ -39,22 +78,19 @@ def l2c2_smoothness_loss(
     Samples whose s_{t+1} starts a new episode (`valid` False) are excluded. The estimator input (if any) is
     held at its step-t value: the virtual state perturbs the observation only.
     `mean`/`values` at s_t may be passed when already computed. Returns (L_smooth, D_pi mean, D_V mean).
+    (PPO's update computes both states in one pass per network: forward_with_virtual, l2c2_distances.)
     """
     a_key = model.actor_obs_key
     B = obs[a_key].shape[0]
     if u is None:
         u = torch.rand(B, 1, device=obs[a_key].device)
-    bar = {k: obs[k] + u * (next_obs[k] - obs[k]) for k in model.obs_keys}
-    if mean is None:
-        mean = model.action_mean(obs[a_key], actor_extra)
-    if values is None:
-        values = model.values(obs)
-    mean_bar = model.action_mean(bar[a_key], actor_extra)
-    values_bar = model.values(bar)
-    D_pi = _masked_mean((mean - mean_bar).square().sum(-1), valid)
-    D_V = _masked_mean((values - values_bar).square().sum(-1), valid)
-    L_smooth = lambda_pi * D_pi + lambda_V * D_V
-    return L_smooth, D_pi, D_V
+    bar = l2c2_virtual_obs(obs, next_obs, model.obs_keys, u)
+    if mean is None or values is None:
+        mean, values, mean_bar, values_bar = forward_with_virtual(model, obs, bar, actor_extra)
+    else:
+        mean_bar = model.action_mean(bar[a_key], actor_extra)
+        values_bar = model.values(bar)
+    return l2c2_distances(mean, mean_bar, values, values_bar, valid, lambda_pi, lambda_V)
 
 
 class PPO:
@@ -203,12 +239,20 @@ class PPO:
                 adv = normalize_per_critic(adv)
             advantage = (adv * self.advantage_weights).sum(-1)
 
-            mean = ac.action_mean(batch.obs[a_key], batch.actor_extra)
+            if self.l2c2.enabled:
+                # s_t and L2C2's s_bar in one pass per network (forward_with_virtual)
+                u = torch.rand(batch.obs[a_key].shape[0], 1, device=batch.obs[a_key].device)
+                bar = l2c2_virtual_obs(batch.obs, batch.next_obs, ac.obs_keys, u)
+                mean, values, mean_bar, values_bar = forward_with_virtual(
+                    ac, batch.obs, bar, batch.actor_extra
+                )
+            else:
+                mean = ac.action_mean(batch.obs[a_key], batch.actor_extra)
+                values = ac.values(batch.obs)
             log_std = ac.actor.log_std
             std = log_std.exp().expand_as(mean)
             log_prob = gaussian_log_prob(batch.actions, mean, log_std)
             entropy = gaussian_entropy(log_std, mean.shape[:-1])
-            values = ac.values(batch.obs)
 
             with torch.no_grad():
                 kl_mean = gaussian_kl(batch.old_mean, batch.old_std, mean, std).mean()
@@ -244,16 +288,8 @@ class PPO:
             loss = surrogate_loss + cfg.value_loss_coef * value_loss - cfg.entropy_coef * entropy.mean()
 
             if self.l2c2.enabled:
-                L_smooth, D_pi, D_V = l2c2_smoothness_loss(
-                    ac,
-                    batch.obs,
-                    batch.next_obs,
-                    ~batch.dones,
-                    self.l2c2.lambda_pi,
-                    self.l2c2.lambda_V,
-                    actor_extra=batch.actor_extra,
-                    mean=mean,
-                    values=values,
+                L_smooth, D_pi, D_V = l2c2_distances(
+                    mean, mean_bar, values, values_bar, ~batch.dones, self.l2c2.lambda_pi, self.l2c2.lambda_V
                 )
                 loss = loss + L_smooth
                 acc("L_smooth", L_smooth)
