@@ -68,6 +68,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--val-split", type=int, default=d.val_split, help="parts per validation segment")
     ap.add_argument(
+        "--state-step-scale",
+        type=float,
+        default=d.state_step_scale,
+        help="scale of the segments' initial-velocity Adam step (Options.state_step_scale)",
+    )
+    ap.add_argument(
         "--final-refit",
         action=argparse.BooleanOptionalAction,
         default=d.final_refit,
@@ -81,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         max_segments=a.max_segments,
         val_split=a.val_split,
         final_refit=a.final_refit,
+        state_step_scale=a.state_step_scale,
     )
     try:
         check_options(opts)
@@ -141,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         ("--segment", a.segment, d.segment),
         ("--max-segments", a.max_segments, d.max_segments),
         ("--val-split", a.val_split, d.val_split),
+        ("--state-step-scale", a.state_step_scale, d.state_step_scale),
     ):
         cmd += f" {flag} {value}" if value != default else ""
     if a.final_refit != d.final_refit:

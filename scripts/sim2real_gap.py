@@ -55,6 +55,12 @@ def main(argv: list[str] | None = None) -> int:
         help="s, windowed held-out score: replays restarted from the measured state every WINDOW s "
         "(the headline gap for whole-robot logs)",
     )
+    ap.add_argument(
+        "--state-step-scale",
+        type=float,
+        default=d.state_step_scale,
+        help="scale of the Adam step of the segments' initial-velocity offsets (Options.state_step_scale)",
+    )
     ap.add_argument("--actuator-net", action="store_true", help="also train and score the actuator network")
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
@@ -71,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         actuator_net=a.actuator_net,
         window=a.window,
         effects=tuple(a.effects),
+        state_step_scale=a.state_step_scale,
     )
     try:
         run_workflow(a.recordings, a.out, a.test, opts)

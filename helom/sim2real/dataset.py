@@ -207,8 +207,11 @@ class Dataset:
 class Problem:
     """Sum of squared position errors of segments under parameter configurations."""
 
-    def __init__(self, data: Dataset, segments: list[Segment], burn_in: float = 0.0):
+    def __init__(
+        self, data: Dataset, segments: list[Segment], burn_in: float = 0.0, state_scale: float = 1.0
+    ):
         self.data, self.segments, self.burn_in = data, segments, burn_in
+        self.state_scale = state_scale  # of state_step (Options.state_step_scale)
         self.eps2 = 1e-8  # rad^2; the workflow sets the squared noise floor
         h = data.timestep
         self.seg_start, seg_steps = [], []
@@ -373,10 +376,11 @@ class Problem:
         return (self.n_rows(n_configs), self.nd, 3)
 
     def state_step(self) -> np.ndarray:
-        """Adam step sizes of the initial-state offsets (velocity, rotor position, rotor velocity)."""
+        """Adam step sizes of the initial-state offsets (velocity, rotor position, rotor velocity):
+        2 % of the recordings' 95th-percentile speed, times `state_scale`."""
         speeds = [np.percentile(np.abs(r.vel), 95) for r in self.data.recs]
         v = 0.02 * max(float(np.mean(speeds)), 1e-3)
-        return np.array([v, 2e-3, v])
+        return np.array([v, 2e-3, v]) * self.state_scale
 
     def state_bound(self) -> np.ndarray:
         """Largest initial-state offsets (rows, nd, 3: velocity, rotor position, rotor velocity) a

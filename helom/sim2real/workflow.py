@@ -107,6 +107,12 @@ class Options:
     """Write the report's PNG figures."""
     window: float = 0.5
     """s, windowed held-out score: each window replayed from its measured start."""
+    state_step_scale: float = 1.0
+    """Scale of the Adam step of the segments' initial-velocity offsets (the nuisance parameters of
+    every fit and score; `dataset.Problem.state_step`: 2 % of the recordings' 95th-percentile speed at
+    1). Adam moves every offset by about its step from the first iteration, whatever its gradient: on
+    a backlash chain (tuning seed 868) the full step made the nuisance fit of the true model worse
+    than none (log MSE -9.68 -> -8.96 in 20 iterations), while 0.25 improved it (-9.92)."""
 
 
 class OptionError(ValueError):
@@ -133,6 +139,9 @@ def check_options(opts: Options) -> None:
         n = getattr(opts, name)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise OptionError(name, n, "expected a positive whole number")
+    v = opts.state_step_scale
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
+        raise OptionError("state_step_scale", v, "expected a positive number")
     for name in ("alpha", "screen_alpha"):
         v = getattr(opts, name)
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 1:
@@ -167,9 +176,10 @@ def check_window(held: list[HeldOut], window: float) -> None:
             )
 
 
-def engine_for(train) -> Engine:
+def engine_for(train, state_scale: float = 1.0) -> Engine:
     """The fitting simulator for these recordings: MuJoCo itself for floating-base (whole-robot)
-    models, whose contacts no chain simulator reproduces; the Warp chain simulator otherwise."""
+    models, whose contacts no chain simulator reproduces; the Warp chain simulator otherwise.
+    `state_scale`: Options.state_step_scale (the chain simulator's nuisance fits)."""
     import mujoco
 
     from helom.sim2real.recording import free_joint
@@ -181,7 +191,7 @@ def engine_for(train) -> Engine:
         data = mjfit.MjDataset(train)
         return Engine("mujoco", data, lambda segs, b: mjfit.MjProblem(data, segs, b), mjfit.fit, mjfit.refine)
     data = Dataset(train)
-    return Engine("warp_chain", data, lambda segs, b: Problem(data, segs, b), fit, refine)
+    return Engine("warp_chain", data, lambda segs, b: Problem(data, segs, b, state_scale), fit, refine)
 
 
 def run_workflow(
@@ -212,7 +222,7 @@ def run_workflow(
     find = show.find(train, nominal_train, models)
 
     # -- name -----------------------------------------------------------------------------------
-    engine = engine_for(train)
+    engine = engine_for(train, opts.state_step_scale)
     for note in engine.data.notes:
         log(note)
     sel = Selector(engine, opts, sigma, log)

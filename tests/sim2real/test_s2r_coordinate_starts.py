@@ -79,3 +79,16 @@ def test_screening_fit_finds_each_joints_limit(case379):
     fitted = {j: res.config[j]["torque_limit"]["tau_max"] for j in truth}
     assert fitted["j2"] == pytest.approx(truth["j2"], rel=0.1)
     assert fitted["j1"] == pytest.approx(truth["j1"], rel=0.1)
+
+
+def test_state_step_scale_reaches_every_problem_of_the_engine(case379):
+    """Options.state_step_scale (the segments' initial-velocity Adam step) travels engine_for ->
+    Problem: the step of every problem the selection builds is scaled, nothing else is."""
+    engine, sel, _ = case379
+    recs = [r.rec for r in engine.data.recs]
+    scaled = engine_for(recs, 0.25)
+    seg = sel.fit_s[:4]
+    a, b = engine.problem(seg, 0.05), scaled.problem(seg, 0.05)
+    np.testing.assert_allclose(b.state_step(), 0.25 * a.state_step(), rtol=1e-12)
+    assert a.state_step()[0] > 0
+    np.testing.assert_array_equal(b.state_bound(), a.state_bound())

@@ -108,6 +108,8 @@ def test_bad_window_raises_naming_it(bench_case, tmp_path, bad):
         (dict(alpha=0.05, screen_alpha=0.01), r"option screen_alpha .*below alpha 0.05"),
         (dict(segment=-0.25), r"option segment \(--segment\) = -0.25: expected a positive"),
         (dict(max_segments=0), r"option max_segments \(--max-segments\) = 0: expected a positive whole"),
+        (dict(state_step_scale=0.0), r"option state_step_scale \(--state-step-scale\) = 0.0: expected a pos"),
+        (dict(state_step_scale=float("nan")), r"option state_step_scale \(--state-step-scale\) = nan"),
     ],
 )
 def test_bad_levels_and_segments_raise_naming_them(bench_case, tmp_path, kw, match):
