@@ -112,7 +112,10 @@ class Options:
     every fit and score; `dataset.Problem.state_step`: 2 % of the recordings' 95th-percentile speed at
     1). Adam moves every offset by about its step from the first iteration, whatever its gradient: on
     a backlash chain (tuning seed 868) the full step made the nuisance fit of the true model worse
-    than none (log MSE -9.68 -> -8.96 in 20 iterations), while 0.25 improved it (-9.92)."""
+    than none (log MSE -9.68 -> -8.96 in 20 iterations), while 0.25 improved it (-9.92). Not the
+    default: on 16 backlash chains of the tuning seeds 0.25 gained 3 of 70 parameters, lost one cut
+    across the 70 % line and took 25 % longer (docs/sim2real/README.md section 3). The MuJoCo fitting
+    simulator (whole-robot logs, Levenberg-Marquardt) does not read it."""
 
 
 class OptionError(ValueError):
