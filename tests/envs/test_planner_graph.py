@@ -8,24 +8,12 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
+from capture_stubs import FailingCapture
 from planner_common import N
 
 from helom.envs.planner import PlannerEnv, PlannerEnvConfig
 from helom.envs.planner_train import load_frozen_policy
 from kernels.planner_rewards import PlannerTerminationConfig
-
-
-class _FailingCapture:
-    """Stands in for wp.ScopedCapture where a capture fails (e.g. a host sync inside the step)."""
-
-    def __init__(self, *args, **kwargs):
-        pass
-
-    def __enter__(self):
-        raise RuntimeError("capture invalidated")
-
-    def __exit__(self, *exc):
-        return False
 
 
 @pytest.mark.parametrize("fail", [False, True], ids=["captured", "capture_fails"])
@@ -50,7 +38,7 @@ def test_graph_steps_match_eager_steps(controller_dir, monkeypatch, fail):
         states = []
         for k in range(5):  # 3-step episodes: every world resets at the third step
             if graph and fail and k == 0:
-                monkeypatch.setattr(wp, "ScopedCapture", _FailingCapture)
+                monkeypatch.setattr(wp, "ScopedCapture", FailingCapture)
                 with pytest.warns(RuntimeWarning, match="'segments' capture failed"):
                     e.step(a[k])
                 assert e.graph_mode == "eager" and not e.uses_cuda_graphs

@@ -11,6 +11,7 @@ import warnings
 import pytest
 import torch
 import warp as wp
+from capture_stubs import FailingCapture
 
 from helom.sim.graph import CapturedStep, Segment, graphs_enabled
 
@@ -82,22 +83,11 @@ def test_torch_segments_run_eagerly_between_warp_graphs_on_the_cpu():
     assert float(eager.y_t.abs().sum()) > 0
 
 
-class _FailingCapture:
-    def __init__(self, *args, **kwargs):
-        pass
-
-    def __enter__(self):
-        raise RuntimeError("capture invalidated")
-
-    def __exit__(self, *exc):
-        return False
-
-
 def test_failed_capture_warns_and_goes_eager(monkeypatch):
     eager, _ = _run("cpu", False)
     toy = _Toy("cpu")
     step = toy.step(True)
-    monkeypatch.setattr(wp, "ScopedCapture", _FailingCapture)
+    monkeypatch.setattr(wp, "ScopedCapture", FailingCapture)
     with pytest.warns(RuntimeWarning, match="'segments' capture failed.*running as 'eager'"):
         step()
     assert step.mode == "eager" and not step.uses_graphs
