@@ -4,12 +4,13 @@ its size filled with synthetic data, the update timed as it is and with one chan
     python scripts/bench_update.py assets/checkpoints/planner_no_phase_weights/model_light.pt \
         --device cuda --num-envs 16384 --profile --out $OUT/bench_update
 
-The planner's update is 36-40 % of a 16384-env iteration on an H200 (0.34-0.42 s against 0.58-0.60 s
-of collection, docs/PERFORMANCE.md). No simulator is needed to time it: the update reads only the
-rollout storage, so the storage is filled through PPO's own act() / process_env_step() with random
-observations, rewards and dones, and `PPO.update()` is timed (device synchronized at both ends) after
-`--warmup` untimed updates. The networks, normalizers, optimizer state, learning rate and every PPO /
-L2C2 setting are the checkpoint's (its `config` and `alg`), so the shapes and the work are the run's.
+The planner's update is 44 % of a 16384-env iteration on an H200 (0.48 s against 0.61 s of collection,
+planner_no_phase_weights' ledger of 2026-12-25, docs/PERFORMANCE.md). No simulator is needed to time it:
+the update reads only the rollout storage, so the storage is filled through PPO's own act() /
+process_env_step() with random observations, rewards and dones, and `PPO.update()` is timed (device
+synchronized at both ends) after `--warmup` untimed updates. The networks, normalizers, optimizer state,
+learning rate and every PPO / L2C2 setting are the checkpoint's (its `config` and `alg`), so the shapes
+and the work are the run's.
 
 Variants (each a fresh copy of the checkpoint's PPO, one change each; `--variants` picks):
   baseline       as training runs it
@@ -43,19 +44,9 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from helom.rl import PPO, ActorCritic, RunnerConfig, config_from_dict  # noqa: E402
-from helom.rl.checkpoint_io import CheckpointError, load_checkpoint  # noqa: E402
+from helom.rl.checkpoint_io import CheckpointError, load_checkpoint, model_obs_dims  # noqa: E402
 
 VARIANTS = ("baseline", "fused_adam", "bf16", "fixed_lr", "no_l2c2", "no_tf32")
-
-
-def _obs_dims(actor_critic_state: dict) -> dict[str, int]:
-    """Observation sizes per key, read from the normalizers' statistics (normalizers.KEY.mean)."""
-    dims = {}
-    for name, value in actor_critic_state.items():
-        parts = name.split(".")
-        if parts[0] == "normalizers" and parts[-1] == "mean":
-            dims[".".join(parts[1:-1])] = int(value.shape[0])
-    return dims
 
 
 def load_run(path: Path) -> tuple[RunnerConfig, dict, dict[str, int], int]:
@@ -70,11 +61,7 @@ def load_run(path: Path) -> tuple[RunnerConfig, dict, dict[str, int], int]:
             f"{path}: config.estimator.enabled: the controller's estimator is not benchmarked here"
         )
     state = ckpt["alg"]["actor_critic"]
-    dims = _obs_dims(state)
-    if not dims:
-        raise CheckpointError(
-            f"{path}: alg.actor_critic: no normalizer statistics to read the observation sizes from"
-        )
+    dims = model_obs_dims(cfg.model, state, str(path))
     return cfg, ckpt["alg"], dims, int(state["actor.log_std"].shape[0])
 
 

@@ -17,7 +17,7 @@ import torch
 from helom.deploy.sidecar import load_sidecar_json
 from helom.envs.planner import FrozenPolicy
 from helom.envs.roles import require_role
-from helom.rl.checkpoint_io import load_checkpoint
+from helom.rl.checkpoint_io import load_checkpoint, model_obs_dims
 from helom.rl.config import RunnerConfig, config_from_dict
 from helom.rl.estimator import DreamWaQEstimator
 from helom.rl.export import ExportedPolicy
@@ -90,15 +90,7 @@ def _policy_from_checkpoint(path: Path, device: torch.device) -> FrozenPolicy:
     sd = ckpt["alg"]["actor_critic"]
     cfg_json = path.with_suffix(".json")
     env_part = json.loads(cfg_json.read_text()).get("env", {}) if cfg_json.is_file() else {}
-    obs_dims = {k: int(v) for k, v in env_part.get("obs_dims", {}).items()}
-    for key in {cfg.model.actor_obs_key, *(c.obs_key for c in cfg.model.critics)}:
-        if key not in obs_dims:
-            mean = sd.get(f"normalizers.{key}.mean")
-            if mean is None:
-                raise ValueError(
-                    f"{path}: obs size of {key!r} unknown (no {cfg_json.name} and no normalizer)"
-                )
-            obs_dims[key] = int(mean.shape[0])
+    obs_dims = model_obs_dims(cfg.model, sd, f"{path} (and {cfg_json.name})", env_part.get("obs_dims"))
     num_actions = int(env_part.get("num_actions", sd["actor.log_std"].shape[0]))
     estimator = None
     extra = 0

@@ -25,6 +25,7 @@ import torch
 __all__ = [
     "CheckpointError",
     "load_checkpoint",
+    "model_obs_dims",
     "numpy_rng_state",
     "pack_metrics",
     "set_numpy_rng_state",
@@ -44,6 +45,26 @@ _NUMPY_SAFE = {
 
 class CheckpointError(ValueError):
     """A checkpoint file is missing, unreadable, unsafe to unpickle or of the wrong kind; names the file."""
+
+
+def model_obs_dims(
+    model_cfg: Any, actor_critic_state: dict, where: str, known: dict | None = None
+) -> dict[str, int]:
+    """Observation size of every key a checkpoint's model (`model_cfg`, a helom.rl ModelConfig) reads:
+    from `known` (a run's env.obs_dims) where it has the key, else from that key's normalizer
+    statistics (`normalizers.KEY.mean` of the actor-critic state). Entries of `known` the model does not
+    read are kept. CheckpointError naming `where` and the key when neither has it."""
+    dims = {k: int(v) for k, v in (known or {}).items()}
+    for key in dict.fromkeys([model_cfg.actor_obs_key, *(c.obs_key for c in model_cfg.critics)]):
+        if key not in dims:
+            mean = actor_critic_state.get(f"normalizers.{key}.mean")
+            if mean is None:
+                raise CheckpointError(
+                    f"{where}: obs size of {key!r} unknown (no env.obs_dims entry and no normalizer "
+                    f"statistics alg.actor_critic.normalizers.{key}.mean)"
+                )
+            dims[key] = int(mean.shape[0])
+    return dims
 
 
 def load_checkpoint(path: str | Path, expected: str = "a helom.rl.checkpoint/1 training checkpoint") -> Any:

@@ -11,8 +11,8 @@ import torch
 from toy_env import PointMassEnv, shrink
 
 from helom.envs.planner_train import load_frozen_policy
-from helom.rl import OnPolicyRunner, controller_config
-from helom.rl.checkpoint_io import CheckpointError, load_checkpoint
+from helom.rl import ActorCritic, CriticConfig, OnPolicyRunner, controller_config, planner_config
+from helom.rl.checkpoint_io import CheckpointError, load_checkpoint, model_obs_dims
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -198,3 +198,20 @@ def test_metrics_pack_into_tensors_and_unpack_exactly(tmp_path):
     assert [list(m) for m in back] == [list(m) for m in metrics]
     assert pack_metrics(packed) is packed  # packing twice changes nothing
     assert unpack_metrics(metrics) == metrics and unpack_metrics(None) == []  # older checkpoints: a list
+
+
+def test_model_obs_dims_reads_known_sizes_then_normalizers_and_names_a_missing_key():
+    cfg = planner_config(critics=[CriticConfig(name="a"), CriticConfig(name="b")]).model
+    sd = ActorCritic(cfg, {"policy": 7, "critic": 11}, 3).state_dict()
+    assert model_obs_dims(cfg, sd, "run.pt") == {"policy": 7, "critic": 11}
+    # a run's env.obs_dims wins over the normalizers, and keys the model does not read are kept
+    assert model_obs_dims(cfg, sd, "run.pt", {"policy": 5, "extra": 2}) == {
+        "policy": 5,
+        "extra": 2,
+        "critic": 11,
+    }
+    del sd["normalizers.critic.mean"]
+    with pytest.raises(
+        CheckpointError, match=r"run\.pt: obs size of 'critic' unknown .*normalizers\.critic\.mean"
+    ):
+        model_obs_dims(cfg, sd, "run.pt")
