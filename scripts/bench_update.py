@@ -13,8 +13,9 @@ learning rate and every PPO / L2C2 setting are the checkpoint's (its `config` an
 and the work are the run's.
 
 Variants (each a fresh copy of the checkpoint's PPO, one change each; `--variants` picks):
-  baseline       as training runs it
-  fused_adam     torch.optim.Adam(fused=True): one kernel for the optimizer step of all parameters
+  baseline       as training runs it (since 2026-12-25: the learning rate on the device, fused Adam)
+  host_lr        PPOConfig.lr_on_device off: rsl_rl's Python-float rate set from kl.item() after every
+                 mini-batch, unfused Adam (the update before; what the host sync costs)
   bf16           the update under torch.autocast(bfloat16) (matrix products and activations in bf16)
   fixed_lr       schedule "fixed": no KL read back to the host per mini-batch (what that sync costs)
   no_l2c2        L2C2 off: the share of the smoothness loss's extra forward passes
@@ -46,7 +47,7 @@ if str(ROOT) not in sys.path:
 from helom.rl import PPO, ActorCritic, RunnerConfig, config_from_dict  # noqa: E402
 from helom.rl.checkpoint_io import CheckpointError, load_checkpoint, model_obs_dims  # noqa: E402
 
-VARIANTS = ("baseline", "fused_adam", "bf16", "fixed_lr", "no_l2c2", "no_tf32")
+VARIANTS = ("baseline", "host_lr", "bf16", "fixed_lr", "no_l2c2", "no_tf32")
 
 
 def load_run(path: Path) -> tuple[RunnerConfig, dict, dict[str, int], int]:
@@ -78,6 +79,8 @@ def make_ppo(
     ppo_cfg, l2c2 = copy.deepcopy(cfg.ppo), copy.deepcopy(cfg.l2c2)
     if variant == "fixed_lr":
         ppo_cfg.schedule = "fixed"
+    elif variant == "host_lr":
+        ppo_cfg.lr_on_device = False
     elif variant == "no_l2c2":
         l2c2.enabled = False
     elif variant == "no_tf32":
@@ -85,15 +88,6 @@ def make_ppo(
     ac = ActorCritic(cfg.model, dims, num_actions).to(device)
     ppo = PPO(ac, ppo_cfg, l2c2)
     ppo.load_state_dict(copy.deepcopy(alg_state))
-    if variant == "fused_adam":
-        fused = torch.optim.Adam(ac.parameters(), lr=ppo.learning_rate, fused=True)
-        # load_state_dict takes every group option from the saved groups, "fused" too (None there):
-        # the saved groups must say fused, else the step silently runs unfused (and keeps "step" on the CPU)
-        sd = ppo.optimizer.state_dict()
-        for g in sd["param_groups"]:
-            g.update(fused=True, foreach=None)
-        fused.load_state_dict(sd)
-        ppo.optimizer = fused
     ppo.init_storage(num_envs, cfg.num_steps_per_env, dims, num_actions)
     return ppo
 

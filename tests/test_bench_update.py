@@ -64,15 +64,16 @@ def flat(ppo) -> torch.Tensor:
     return torch.cat([q.detach().flatten() for q in ppo.actor_critic.parameters()])
 
 
-def test_fused_adam_is_the_same_step(ckpt):
-    """The fused_adam variant must take the baseline's optimizer step (else its timing compares methods)."""
+def test_host_lr_is_the_same_step(ckpt):
+    """The host_lr variant (the Python-float rate, unfused Adam) must take the baseline's optimizer step
+    (else its timing compares methods); the baseline's Adam is the fused one reading the device rate."""
     cfg, alg, dims, na = bench.load_run(bench.Path(ckpt))
     before = flat(bench.make_ppo(cfg, alg, dims, na, "baseline", 8, torch.device("cpu")))
     params = []
-    for v in ("baseline", "fused_adam"):
+    for v in ("baseline", "host_lr"):
         torch.manual_seed(3)
         ppo = bench.make_ppo(cfg, alg, dims, na, v, 8, torch.device("cpu"))
-        assert all(bool(g["fused"]) == (v == "fused_adam") for g in ppo.optimizer.param_groups)
+        assert all(bool(g["fused"]) == (v == "baseline") for g in ppo.optimizer.param_groups)
         bench.fill_rollout(ppo, dims, 8, torch.Generator().manual_seed(5))
         ppo.update()
         params.append(flat(ppo))

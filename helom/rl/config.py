@@ -29,6 +29,11 @@ class PPOConfig:
     """Lower bound of the adaptive learning rate."""
     max_learning_rate: float = 1e-2
     """Upper bound of the adaptive learning rate."""
+    lr_on_device: bool = True
+    """Keep the learning rate on the device, a tensor the (fused) Adam step reads, and adapt it there
+    from the mini-batch's KL: no host sync per mini-batch. False: rsl_rl's way, a Python float set from
+    `kl.item()` after every mini-batch (unfused Adam). The same schedule either way; on the H200 the
+    read-back was 17 % of a planner update (docs/PERFORMANCE.md, the PPO update)."""
     clip_param: float = 0.2
     """PPO ratio clip epsilon; also the value-clipping range."""
     gamma: float = 0.99

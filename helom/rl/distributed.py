@@ -232,9 +232,7 @@ def attach(runner: Any, ctx: DistributedContext) -> None:
         raise ValueError(f"distributed: every rank must simulate the same number of envs, got {counts}")
     alg = runner.alg
     ctx.broadcast_modules(alg.actor_critic, alg.estimator)
-    alg.learning_rate = ctx.broadcast_float(alg.learning_rate)
-    for g in alg.optimizer.param_groups:
-        g["lr"] = alg.learning_rate
+    alg.learning_rate = ctx.broadcast_float(alg.learning_rate)  # the setter updates the optimizer's groups
     runner.distributed = ctx
     alg.distributed = ctx
     if not ctx.is_main:

@@ -111,15 +111,21 @@ class PPO:
         self.estimator = estimator
         self.estimator_cfg = estimator_cfg if estimator_cfg is not None else EstimatorConfig()
         self.estimator_target_key = estimator_target_key
-        self.learning_rate = cfg.learning_rate
-        self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=cfg.learning_rate)
+        device = next(actor_critic.parameters()).device
+        # the learning rate the optimizer reads: with lr_on_device this very tensor (never rebound, so the
+        # adaptive schedule updates it in place and a captured step would see it); else a float per group
+        self._lr = torch.tensor(float(cfg.learning_rate), device=device)
+        if cfg.lr_on_device:
+            self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=self._lr, fused=True)
+        else:
+            self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=cfg.learning_rate)
         self.estimator_optimizer = (
             torch.optim.Adam(estimator.parameters(), lr=self.estimator_cfg.learning_rate)
             if estimator is not None
             else None
         )
         weights = [c.advantage_weight for c in actor_critic.critic_specs]
-        self.advantage_weights = torch.tensor(weights, device=next(actor_critic.parameters()).device)
+        self.advantage_weights = torch.tensor(weights, device=device)
         self.storage: RolloutStorage | None = None
         self.distributed = None
         """helom.rl.distributed.DistributedContext when this is one rank of a torch.distributed job."""
@@ -127,6 +133,36 @@ class PPO:
     @property
     def device(self) -> torch.device:
         return self.advantage_weights.device
+
+    @property
+    def learning_rate(self) -> float:
+        """The current learning rate of actor and critics (a host read of the device value)."""
+        return float(self._lr)
+
+    @learning_rate.setter
+    def learning_rate(self, value: float) -> None:
+        self._lr.fill_(float(value))
+        for g in self.optimizer.param_groups:
+            g["lr"] = self._lr if self.cfg.lr_on_device else float(value)
+
+    def _adapt_learning_rate(self, kl_mean: torch.Tensor) -> None:
+        """rsl_rl's adaptive schedule: the rate / 1.5 above twice the desired KL, x 1.5 below half of it,
+        within [min_learning_rate, max_learning_rate]. rsl_rl also requires kl > 0, but in float32 a
+        tiny update gives a KL of exactly 0, which then pins the rate at its floor: a zero KL means
+        "step too small"."""
+        cfg = self.cfg
+        hi, lo = cfg.desired_kl * 2.0, cfg.desired_kl / 2.0
+        if cfg.lr_on_device:
+            lr = self._lr
+            down = (lr / 1.5).clamp(min=cfg.min_learning_rate)
+            up = (lr * 1.5).clamp(max=cfg.max_learning_rate)
+            lr.copy_(torch.where(kl_mean > hi, down, torch.where(kl_mean < lo, up, lr)))
+            return
+        kl, lr = kl_mean.item(), self.learning_rate  # the host syncs lr_on_device avoids
+        if kl > hi:
+            self.learning_rate = max(cfg.min_learning_rate, lr / 1.5)
+        elif kl < lo:
+            self.learning_rate = min(cfg.max_learning_rate, lr * 1.5)
 
     def init_storage(self, num_envs: int, num_steps: int, obs_dims: dict[str, int], num_actions: int) -> None:
         """obs_dims: sizes of the keys the model (and the estimator target) reads."""
@@ -259,16 +295,7 @@ class PPO:
                 if self.distributed is not None:
                     kl_mean = self.distributed.mean(kl_mean)  # same lr on every rank
             if cfg.schedule == "adaptive" and cfg.desired_kl > 0:
-                # One host sync per mini-batch, as in rsl_rl: the learning rate is a Python float.
-                kl = kl_mean.item()
-                if kl > cfg.desired_kl * 2.0:
-                    self.learning_rate = max(cfg.min_learning_rate, self.learning_rate / 1.5)
-                # rsl_rl also requires kl > 0, but in float32 a tiny update gives a KL of exactly 0,
-                # which then pins the learning rate at its floor: a zero KL means "step too small".
-                elif kl < cfg.desired_kl / 2.0:
-                    self.learning_rate = min(cfg.max_learning_rate, self.learning_rate * 1.5)
-                for g in self.optimizer.param_groups:
-                    g["lr"] = self.learning_rate
+                self._adapt_learning_rate(kl_mean)
 
             ratio = torch.exp(log_prob - batch.old_log_prob)
             surrogate = -advantage * ratio
@@ -344,9 +371,17 @@ class PPO:
 
     # ----------------------------------------------------------------------------------- checkpointing
     def state_dict(self) -> dict:
+        opt = self.optimizer.state_dict()
+        # portable either way (lr_on_device or not, CPU or GPU): float rates, the step counts on the CPU
+        # (a fused Adam moves them to the parameters' device when it loads them); new dicts, not the
+        # optimizer's live state
+        opt["param_groups"] = [dict(g, lr=float(g["lr"])) for g in opt["param_groups"]]
+        opt["state"] = {
+            k: {n: (t.cpu() if n == "step" else t) for n, t in v.items()} for k, v in opt["state"].items()
+        }
         sd = {
             "actor_critic": self.actor_critic.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
+            "optimizer": opt,
             "learning_rate": self.learning_rate,
         }
         if self.estimator is not None:
@@ -361,9 +396,12 @@ class PPO:
                 raise KeyError("PPO.load_state_dict: the estimator is enabled but the checkpoint has none")
             self.estimator.load_state_dict(sd["estimator"])
         if load_optimizer:
-            self.optimizer.load_state_dict(sd["optimizer"])
-            self.learning_rate = sd["learning_rate"]
-            for g in self.optimizer.param_groups:
-                g["lr"] = self.learning_rate
+            opt = dict(sd["optimizer"])
+            # load_state_dict takes every group option from the saved groups, "fused" too: say this
+            # optimizer's own, else a fused step would silently run unfused
+            fused = True if self.cfg.lr_on_device else None
+            opt["param_groups"] = [dict(g, fused=fused, foreach=None) for g in opt["param_groups"]]
+            self.optimizer.load_state_dict(opt)
+            self.learning_rate = sd["learning_rate"]  # and the groups read self._lr again
             if self.estimator is not None:
                 self.estimator_optimizer.load_state_dict(sd["estimator_optimizer"])
