@@ -74,6 +74,12 @@ def main(argv: list[str] | None = None) -> int:
         help="scale of the segments' initial-velocity Adam step (Options.state_step_scale)",
     )
     ap.add_argument(
+        "--polish-rounds",
+        type=int,
+        default=d.polish_rounds,
+        help="offset / parameter alternations after every full fit (Options.polish_rounds; 0: none)",
+    )
+    ap.add_argument(
         "--final-refit",
         action=argparse.BooleanOptionalAction,
         default=d.final_refit,
@@ -88,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         val_split=a.val_split,
         final_refit=a.final_refit,
         state_step_scale=a.state_step_scale,
+        polish_rounds=a.polish_rounds,
     )
     try:
         check_options(opts)
@@ -149,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         ("--max-segments", a.max_segments, d.max_segments),
         ("--val-split", a.val_split, d.val_split),
         ("--state-step-scale", a.state_step_scale, d.state_step_scale),
+        ("--polish-rounds", a.polish_rounds, d.polish_rounds),
     ):
         cmd += f" {flag} {value}" if value != default else ""
     if a.final_refit != d.final_refit:

@@ -61,6 +61,12 @@ def main(argv: list[str] | None = None) -> int:
         default=d.state_step_scale,
         help="scale of the Adam step of the segments' initial-velocity offsets (Options.state_step_scale)",
     )
+    ap.add_argument(
+        "--polish-rounds",
+        type=int,
+        default=d.polish_rounds,
+        help="offset / parameter alternations after every full fit (Options.polish_rounds; 0: none)",
+    )
     ap.add_argument("--actuator-net", action="store_true", help="also train and score the actuator network")
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
@@ -78,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         window=a.window,
         effects=tuple(a.effects),
         state_step_scale=a.state_step_scale,
+        polish_rounds=a.polish_rounds,
     )
     try:
         run_workflow(a.recordings, a.out, a.test, opts)

@@ -289,3 +289,98 @@ def fit(
         npar = len(params_of(effects, data, scales))
         results.append(FitResult(effects, best[kb][1] or configs[kb], best[kb][0], npar, hist[kb]))
     return results
+
+
+POLISH_ITERS = 20
+"""Adam iterations of each half of a polish round (offsets, then parameters)."""
+POLISH_LR = 0.03
+"""Adam step on log parameters in a polish round (the joint fit's lr is 0.2: it has to travel)."""
+POLISH_STATE_SCALE = 0.25
+"""Of Problem.state_step for the offsets in a polish round."""
+
+
+def _polish_offsets(problem: Problem, configs: list[Config], x: np.ndarray) -> np.ndarray:
+    """Each segment's initial-state offsets fitted at fixed parameters, from `x`; every row keeps the
+    best offsets it reached (a segment's error depends on its own offsets only, the model fixed)."""
+    adam = Adam(x.shape, problem.state_step() * POLISH_STATE_SCALE)
+    C, B = len(configs), len(problem.block)
+    seg = np.tile(problem.seg_of_row, C)
+    cfg_of_row = np.repeat(np.arange(C), B)
+    best_x, best = x.copy(), None
+    for it in range(POLISH_ITERS + 1):
+        sse, _, gx = problem.evaluate(configs, grad=it < POLISH_ITERS, state=x)
+        if best is None:
+            best = sse.copy()
+        rows = (sse < best)[cfg_of_row, seg]
+        best_x[rows] = x[rows]
+        best = np.minimum(best, sse)
+        if it == POLISH_ITERS:
+            break
+        w = problem.objective_weights(sse)[cfg_of_row, seg]
+        x = problem.clip_state(adam.step(x, gx * w[:, None, None], it))
+    return best_x
+
+
+def _polish_params(problem: Problem, results: list[FitResult], scales, x: np.ndarray) -> list[FitResult]:
+    """Adam on every fit's parameters at fixed offsets `x`; each keeps the best it reached."""
+    data = problem.data
+    configs = [copy_config(r.config) for r in results]
+    plist = [params_of(r.effects, data, scales) for r in results]
+    u = [
+        np.array([_to_u(p, c[jn][e][p.name], s) for jn, e, p, s in pl])
+        for c, pl in zip(configs, plist, strict=True)
+    ]
+    adams = [Adam(v.shape, POLISH_LR) for v in u]
+    best = [(np.inf, None) for _ in configs]
+    seg_w = None
+    for it in range(POLISH_ITERS + 1):
+        for k, (cfg, pl) in enumerate(zip(configs, plist, strict=True)):
+            for (jn, e, p, s), uv in zip(pl, u[k], strict=True):
+                cfg[jn][e][p.name] = _from_u(p, uv, s)
+            project(cfg, data, scales)
+        if seg_w is None:  # the objective's gradient weighs each segment by its own error: forward first
+            seg_w = problem.objective_weights(problem.evaluate(configs, state=x)[0])
+        sse, grads, _ = problem.evaluate(configs, grad=it < POLISH_ITERS, state=x, seg_weights=seg_w)
+        obj = problem.objective(sse)
+        for k in range(len(configs)):
+            if obj[k] < best[k][0]:
+                best[k] = (float(obj[k]), copy_config(configs[k]))
+        if it == POLISH_ITERS:
+            break
+        for k, pl in enumerate(plist):
+            if not len(pl) or not np.isfinite(obj[k]):
+                continue
+            g = np.array([grads[k].get(jn, {}).get(e, {}).get(p.name, 0.0) for jn, e, p, s in pl])
+            dpdu = np.array([configs[k][jn][e][p.name] if p.log else p.scale(s) for jn, e, p, s in pl])
+            u[k] = adams[k].step(u[k], g * dpdu, it)
+        seg_w = np.where(np.isfinite(sse), problem.objective_weights(sse), seg_w)
+    out = []
+    for r, (obj_k, cfg) in zip(results, best, strict=True):
+        done = cfg is not None and obj_k < r.fit_objective
+        out.append(
+            FitResult(
+                r.effects,
+                cfg if done else r.config,
+                obj_k if done else r.fit_objective,
+                r.n_params,
+                r.history,
+            )
+        )
+    return out
+
+
+def polish_fits(problem: Problem, results: list[FitResult], scales, rounds: int) -> list[FitResult]:
+    """Block-coordinate descent from each fit: the segments' offsets at fixed parameters, then the
+    parameters at fixed offsets, `rounds` times. The joint Adam moves every offset by about its step
+    at every iteration, whatever its gradient, so its parameters end where that jitter leaves them:
+    on a 2-joint backlash case (tuning seed 868) the truth, offsets refitted, scores -10.04 on the fit
+    segments and the fit -9.76, 12 % off in a rotor inertia; two rounds from the fit reach -10.05 and
+    all four parameters within 4 % (docs/sim2real/README.md, section 3). Each fit keeps its
+    parameters unless a round lowers its objective. The workflow polishes the named model once
+    selection is done (selection.Selector.polish), not every fit it compares: polishing every full
+    fit of the selection renamed one of 12 tuning cases (129 gained a spurious load friction)."""
+    x = np.zeros(problem.state_shape(len(results)))
+    for _ in range(rounds):
+        x = _polish_offsets(problem, [r.config for r in results], x)
+        results = _polish_params(problem, results, scales, x)
+    return results

@@ -38,6 +38,15 @@ def write_report(report: dict, out: Path, held, meas, nominal, updated, plots: b
         L.append("")
         for e in eff:
             L.append(f"1. `{e['name']}`: {_params(e['params'])}")
+        pol = report["validation"].get("polish")
+        if pol:
+            L += [
+                "",
+                f"Parameters polished after selection (segment offsets and parameters in turn): fit "
+                f"objective {pol['fit_before']:.3f} -> {pol['fit_after']:.3f}, whole-recording MSE "
+                f"{pol['long_before']:.3g} -> {pol['long_after']:.3g}: "
+                + ("kept." if pol["kept"] else "not kept (the selection's fit is reported)."),
+            ]
     elif not report["gap_significant"]:
         L.append("**No effect named**: the nominal model already matches the data to within the noise.")
     else:

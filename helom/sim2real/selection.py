@@ -31,6 +31,9 @@ The criterion, in order:
    eps2 (sigma^2) that every validation score carries (the geometric mean of segment MSE + eps2: a
    perfect model scores eps2, so the share is measured of val_nominal - eps2); else nothing is named
    and the workflow falls back to the actuator network.
+Then, the names decided, the named set's parameters are polished on the fit segments (Selector.polish,
+fit.polish_fits: segment offsets and parameters in turn, Options.polish_rounds) and the polished ones
+reported if they lower the fit objective and keep the whole-recording check.
 Effects are non-overlapping by construction (effects.py), so a flexible one cannot stand in for
 another's parameters; an effect that is identifiable only on some data (servo_damping: servo-off
 samples, effects.SERVO_OFF_MIN) is a candidate only on such data (effects.offered).
@@ -62,6 +65,9 @@ class Engine:
     problem: Callable[[list[Segment], float], Any]
     fit: Callable[..., list[FitResult]]  # (problem, candidates, scales, iters=, lr=)
     refine: Callable[[Any, list[Config]], tuple[np.ndarray, np.ndarray]]
+    polish: Callable[..., list[FitResult]] | None = (
+        None  # (problem, results, scales, rounds): fit.polish_fits
+    )
 
 
 def significance(seg_a: np.ndarray, seg_b: np.ndarray, eps2: float) -> tuple[float, float]:
@@ -475,6 +481,11 @@ class Selector:
         excess = val_nominal - self.eps2
         explained = 1.0 - (val_final - self.eps2) / excess if excess > 0 else 0.0
         explains_well = bool(current) and explained >= o.explain_min
+        polished = None
+        if explains_well and o.polish_rounds and self.engine.polish is not None:
+            polished = self.polish(current, cur_cfg)
+            if polished["kept"]:
+                cur_cfg, self.cur_long = polished["config"], polished["long_after"]
         return {
             "named": list(current) if explains_well else [],
             "config": copy_config(cur_cfg) if explains_well else {},
@@ -485,6 +496,34 @@ class Selector:
             "explains_well": explains_well,
             "operating_points": points,
             "final_refit": None if refit is None else {k: v for k, v in refit.items() if k != "config"},
+            "polish": None if polished is None else {k: v for k, v in polished.items() if k != "config"},
+        }
+
+    def polish(self, effects: tuple[str, ...], cfg: Config) -> dict:
+        """The named model's parameters polished on the fit segments (engine.polish: offsets and
+        parameters in turn, Options.polish_rounds), after every decision: the names stay what
+        selection chose, the reported parameters get a better optimum of the same objective. Kept if
+        the fit objective (segment offsets refitted, engine.refine) is lower and the whole-recording
+        replays of the training data are no worse (the check every selection step passes)."""
+        o = self.opts
+        before = float(self.pf.objective(self.engine.refine(self.pf, [cfg])[0])[0])
+        start = FitResult(effects, copy_config(cfg), np.inf, 0)
+        cfg_p = self.engine.polish(self.pf, [start], self.scales, o.polish_rounds)[0].config
+        after = float(self.pf.objective(self.engine.refine(self.pf, [cfg_p])[0])[0])
+        long_b, long_a = self.long_mse(cfg), self.long_mse(cfg_p)
+        kept = bool(after < before and np.isfinite(long_a) and long_a <= long_b * (1 + self.long_tol))
+        self.log(
+            f"polish of {list(effects)} ({o.polish_rounds} rounds): fit objective {before:.4f} -> "
+            f"{after:.4f}, whole-recording MSE {long_b:.3g} -> {long_a:.3g} "
+            f"({'kept' if kept else 'not kept'})"
+        )
+        return {
+            "config": cfg_p,
+            "kept": kept,
+            "fit_before": before,
+            "fit_after": after,
+            "long_before": long_b,
+            "long_after": long_a,
         }
 
     def final_refit(self, effects: tuple[str, ...], cfg: Config) -> dict:

@@ -24,7 +24,7 @@ import numpy as np
 
 from helom.sim2real import show
 from helom.sim2real.dataset import Dataset, Problem, cfg_effects
-from helom.sim2real.fit import fit, refine
+from helom.sim2real.fit import fit, polish_fits, refine
 from helom.sim2real.limits import unbound_limits, unbound_note
 from helom.sim2real.model_writer import write_actuator_params, write_updated_model
 from helom.sim2real.recording import load_recordings
@@ -116,6 +116,11 @@ class Options:
     default: on 16 backlash chains of the tuning seeds 0.25 gained 3 of 70 parameters, lost one cut
     across the 70 % line and took 25 % longer (docs/sim2real/README.md section 3). The MuJoCo fitting
     simulator (whole-robot logs, Levenberg-Marquardt) does not read it."""
+    polish_rounds: int = 2
+    """Rounds of block-coordinate descent on the named model once selection is done
+    (selection.Selector.polish, fit.polish_fits: the segments' offsets at fixed parameters, then the
+    parameters at fixed offsets); 0: the selection fit's parameters as they are. The names never
+    change by it. The MuJoCo fitting simulator (Levenberg-Marquardt, no offsets) has no polish."""
 
 
 class OptionError(ValueError):
@@ -142,6 +147,9 @@ def check_options(opts: Options) -> None:
         n = getattr(opts, name)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise OptionError(name, n, "expected a positive whole number")
+    n = opts.polish_rounds
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise OptionError("polish_rounds", n, "expected a whole number >= 0")
     v = opts.state_step_scale
     if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
         raise OptionError("state_step_scale", v, "expected a positive number")
@@ -194,7 +202,9 @@ def engine_for(train, state_scale: float = 1.0) -> Engine:
         data = mjfit.MjDataset(train)
         return Engine("mujoco", data, lambda segs, b: mjfit.MjProblem(data, segs, b), mjfit.fit, mjfit.refine)
     data = Dataset(train)
-    return Engine("warp_chain", data, lambda segs, b: Problem(data, segs, b, state_scale), fit, refine)
+    return Engine(
+        "warp_chain", data, lambda segs, b: Problem(data, segs, b, state_scale), fit, refine, polish_fits
+    )
 
 
 def run_workflow(
@@ -322,6 +332,7 @@ def run_workflow(
             "train_long_rmse_nominal": float(np.sqrt(sel.long_nominal)),
             "train_long_rmse_final": float(np.sqrt(sel.cur_long)),
             "final_refit": res["final_refit"],
+            "polish": res["polish"],
         },
         "operating_points": res["operating_points"],
         "candidates": candidates,

@@ -110,6 +110,8 @@ def test_bad_window_raises_naming_it(bench_case, tmp_path, bad):
         (dict(max_segments=0), r"option max_segments \(--max-segments\) = 0: expected a positive whole"),
         (dict(state_step_scale=0.0), r"option state_step_scale \(--state-step-scale\) = 0.0: expected a pos"),
         (dict(state_step_scale=float("nan")), r"option state_step_scale \(--state-step-scale\) = nan"),
+        (dict(polish_rounds=-1), r"option polish_rounds \(--polish-rounds\) = -1: expected a whole"),
+        (dict(polish_rounds=1.5), r"option polish_rounds \(--polish-rounds\) = 1.5: expected a whole"),
     ],
 )
 def test_bad_levels_and_segments_raise_naming_them(bench_case, tmp_path, kw, match):
