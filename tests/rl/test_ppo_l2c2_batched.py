@@ -4,15 +4,13 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 
 import pytest
 import torch
+from tiny_ppo import DIMS, synthetic_rollout, tiny_planner_ppo
 
 import helom.rl.ppo as ppo_mod
 from helom.rl import PPO, ActorCritic, CriticConfig, planner_config
-
-DIMS = {"policy": 7, "critic": 11}
 
 
 def _two_passes(model, obs, bar, actor_extra=None):
@@ -27,21 +25,8 @@ def _two_passes(model, obs, bar, actor_extra=None):
 
 
 def _ppo() -> PPO:
-    cfg = planner_config(critics=[CriticConfig(name="a"), CriticConfig(name="b")])
-    cfg = dataclasses.replace(
-        cfg, model=dataclasses.replace(cfg.model, actor_hidden_dims=[32, 16], critic_hidden_dims=[32, 16])
-    )
-    assert cfg.l2c2.enabled
-    torch.manual_seed(0)
-    ppo = PPO(ActorCritic(cfg.model, DIMS, 3), cfg.ppo, cfg.l2c2)
-    ppo.init_storage(16, 6, DIMS, 3)
-    g = torch.Generator().manual_seed(1)
-    with torch.no_grad():
-        for _ in range(6):
-            obs = {k: torch.randn(16, d, generator=g) for k, d in DIMS.items()}
-            ppo.act(obs)
-            ppo.process_env_step(torch.randn(16, 2, generator=g) * 0.1, torch.rand(16, generator=g) < 0.1)
-        ppo.compute_returns({k: torch.randn(16, d, generator=g) for k, d in DIMS.items()})
+    ppo = tiny_planner_ppo()
+    synthetic_rollout(ppo, torch.Generator().manual_seed(1))
     return ppo
 
 

@@ -5,38 +5,22 @@ Adam reads, never rebound; checkpoints that load into either mode."""
 from __future__ import annotations
 
 import copy
-import dataclasses
 
 import pytest
 import torch
+from tiny_ppo import synthetic_rollout, tiny_planner_ppo
 
-from helom.rl import PPO, ActorCritic, CriticConfig, planner_config
-
-DIMS = {"policy": 7, "critic": 11}
+from helom.rl import PPO
 
 
 def _ppo(on_device: bool, desired_kl: float = 1e-4) -> PPO:
-    cfg = planner_config(critics=[CriticConfig(name="a"), CriticConfig(name="b")])
-    cfg = dataclasses.replace(
-        cfg, model=dataclasses.replace(cfg.model, actor_hidden_dims=[32, 16], critic_hidden_dims=[32, 16])
-    )
     # a small desired KL moves the rate at every mini-batch, both ways once it has fallen
-    ppo_cfg = dataclasses.replace(cfg.ppo, lr_on_device=on_device, desired_kl=desired_kl, learning_rate=3e-3)
-    torch.manual_seed(0)
-    ppo = PPO(ActorCritic(cfg.model, DIMS, 3), ppo_cfg, cfg.l2c2)
-    ppo.init_storage(16, 6, DIMS, 3)
-    return ppo
+    return tiny_planner_ppo(lr_on_device=on_device, desired_kl=desired_kl, learning_rate=3e-3)
 
 
 def _rollout(ppo: PPO, seed: int) -> None:
-    g = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed)  # the actions act() samples
-    with torch.no_grad():
-        for _ in range(6):
-            obs = {k: torch.randn(16, d, generator=g) for k, d in DIMS.items()}
-            ppo.act(obs)
-            ppo.process_env_step(torch.randn(16, 2, generator=g) * 0.1, torch.rand(16, generator=g) < 0.1)
-        ppo.compute_returns({k: torch.randn(16, d, generator=g) for k, d in DIMS.items()})
+    synthetic_rollout(ppo, torch.Generator().manual_seed(seed))
 
 
 def _train(ppo: PPO, iterations: int = 3) -> list[float]:

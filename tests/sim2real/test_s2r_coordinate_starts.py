@@ -6,28 +6,18 @@ Benchmark tuning seed 379 (a 3-joint chain, torque limits 11.1 / 10.7 / 1.51 Nm;
 a held-out one): the round-1 screening fit (25 iterations, 2 kept starts) left the third joint at its
 non-binding start 3.63 Nm with the shared grid alone; with the per-joint starts it reaches 1.54 Nm."""
 
-import json
-
 import numpy as np
 import pytest
+from s2r_tuning_case import tuning_case
 
 from helom.sim2real import fit as F
-from helom.sim2real import show
-from helom.sim2real.benchmark import draw_case
 from helom.sim2real.effects import LIBRARY
-from helom.sim2real.recording import load_recording
-from helom.sim2real.selection import Selector
 from helom.sim2real.workflow import Options, engine_for
 
 
 @pytest.fixture(scope="module")
 def case379(tmp_path_factory):
-    out = tmp_path_factory.mktemp("c379") / "case"
-    case = draw_case(379, out)
-    recs = [load_recording(p) for p in case.train]
-    engine = engine_for(recs)
-    sel = Selector(engine, Options(), show.noise_floor(recs), lambda *a: None)
-    truth = json.loads((out / "truth.json").read_text())["effects"]
+    engine, sel, truth = tuning_case(379, tmp_path_factory)
     return engine, sel, {j: e["torque_limit"]["tau_max"] for j, e in truth.items()}
 
 

@@ -7,17 +7,11 @@ at widths +5.9 / -9.1 % and rotor inertias -12.2 / +2.4 % of the truth, while th
 refitted, scores better on the same fit segments. Two polish rounds from that fit bring every
 parameter within 4 %."""
 
-import json
-
 import numpy as np
 import pytest
+from s2r_tuning_case import tuning_case
 
 from helom.sim2real import fit as F
-from helom.sim2real import show
-from helom.sim2real.benchmark import draw_case
-from helom.sim2real.recording import load_recording
-from helom.sim2real.selection import Selector
-from helom.sim2real.workflow import Options, engine_for
 
 FITTED_868 = {
     "j0": {"backlash": {"width": 0.04516532855099718, "rotor_inertia": 0.0047491001588528346}},
@@ -28,13 +22,7 @@ FITTED_868 = {
 
 @pytest.fixture(scope="module")
 def case868(tmp_path_factory):
-    out = tmp_path_factory.mktemp("c868") / "case"
-    case = draw_case(868, out)
-    recs = [load_recording(p) for p in case.train]
-    engine = engine_for(recs)
-    sel = Selector(engine, Options(), show.noise_floor(recs), lambda *a: None)
-    truth = json.loads((out / "truth.json").read_text())["effects"]
-    return engine, sel, truth
+    return tuning_case(868, tmp_path_factory)
 
 
 def rel_errors(cfg, truth):
