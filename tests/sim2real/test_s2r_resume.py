@@ -19,7 +19,8 @@ class Scripted(Selector):
     """A Selector whose forward selection and held-out-point test follow a script."""
 
     def __init__(self, forwards, keeps, resume=True, final_refit=False):
-        self.opts = SimpleNamespace(resume=resume, explain_min=0.5, final_refit=final_refit)
+        # no polish of the scripted fits (Selector.polish has its own tests: test_s2r_polish.py)
+        self.opts = SimpleNamespace(resume=resume, explain_min=0.5, final_refit=final_refit, polish_rounds=0)
         self.eps2 = 0.01  # the noise floor's square: the score of a perfect model
         self.log = lambda *a: None
         self.forwards, self.keeps = list(forwards), dict(keeps)
