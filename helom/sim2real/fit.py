@@ -5,7 +5,9 @@ grid index for every joint, plus per-joint variants of the best of them for para
 `per_joint_starts`, the torque limit: coordinate_starts), scored forward only; the best few are
 refined by Adam on log parameters (linear for a delay), jointly
 with each segment's initial velocities (nuisance parameters), on the mean log segment MSE
-(dataset.Problem.objective). Gradients come from wp.Tape through diffsim's kernels.
+(dataset.Problem.objective). Gradients come from wp.Tape through diffsim's kernels. `polish_fits`
+then refines a fit by block-coordinate descent (offsets at fixed parameters, parameters at fixed
+offsets): the workflow polishes the named model once selection is done.
 """
 
 from __future__ import annotations
@@ -296,7 +298,9 @@ POLISH_ITERS = 20
 POLISH_LR = 0.03
 """Adam step on log parameters in a polish round (the joint fit's lr is 0.2: it has to travel)."""
 POLISH_STATE_SCALE = 0.25
-"""Of Problem.state_step for the offsets in a polish round."""
+"""Scale of Problem.state_step (the offsets' Adam step) in a polish round: at the full step the
+offsets' own fit at the true parameters ends worse than none on tuning seed 868, at 0.25 better
+(Options.state_step_scale)."""
 
 
 def _polish_offsets(problem: Problem, configs: list[Config], x: np.ndarray) -> np.ndarray:
