@@ -20,7 +20,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.benchmark import HELDOUT_SEEDS  # noqa: E402
 from helom.sim2real.benchmark_score import load, rescore_case, run_case, summary_md  # noqa: E402
-from helom.sim2real.workflow import OptionError, Options, check_options  # noqa: E402
+from helom.sim2real.workflow import (  # noqa: E402
+    FIT_STEP_OPTIONS,
+    OptionError,
+    Options,
+    add_fit_step_arguments,
+    check_options,
+)
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -67,18 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         "--max-segments", type=int, default=d.max_segments, help="most fit (and validation) segments"
     )
     ap.add_argument("--val-split", type=int, default=d.val_split, help="parts per validation segment")
-    ap.add_argument(
-        "--state-step-scale",
-        type=float,
-        default=d.state_step_scale,
-        help="scale of the segments' initial-velocity Adam step (Options.state_step_scale)",
-    )
-    ap.add_argument(
-        "--polish-rounds",
-        type=int,
-        default=d.polish_rounds,
-        help="offset / parameter alternations after every full fit (Options.polish_rounds; 0: none)",
-    )
+    add_fit_step_arguments(ap)
     ap.add_argument(
         "--final-refit",
         action=argparse.BooleanOptionalAction,
@@ -93,8 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         max_segments=a.max_segments,
         val_split=a.val_split,
         final_refit=a.final_refit,
-        state_step_scale=a.state_step_scale,
-        polish_rounds=a.polish_rounds,
+        **{name: getattr(a, name) for name in FIT_STEP_OPTIONS},
     )
     try:
         check_options(opts)

@@ -16,7 +16,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from helom.sim2real.recording import RecordingError  # noqa: E402
-from helom.sim2real.workflow import OptionError, Options, run_workflow  # noqa: E402
+from helom.sim2real.workflow import (  # noqa: E402
+    FIT_STEP_OPTIONS,
+    OptionError,
+    Options,
+    add_fit_step_arguments,
+    run_workflow,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,18 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         help="s, windowed held-out score: replays restarted from the measured state every WINDOW s "
         "(the headline gap for whole-robot logs)",
     )
-    ap.add_argument(
-        "--state-step-scale",
-        type=float,
-        default=d.state_step_scale,
-        help="scale of the Adam step of the segments' initial-velocity offsets (Options.state_step_scale)",
-    )
-    ap.add_argument(
-        "--polish-rounds",
-        type=int,
-        default=d.polish_rounds,
-        help="offset / parameter alternations after every full fit (Options.polish_rounds; 0: none)",
-    )
+    add_fit_step_arguments(ap)
     ap.add_argument("--actuator-net", action="store_true", help="also train and score the actuator network")
     ap.add_argument("--no-plots", action="store_true")
     a = ap.parse_args(argv)
@@ -83,8 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         actuator_net=a.actuator_net,
         window=a.window,
         effects=tuple(a.effects),
-        state_step_scale=a.state_step_scale,
-        polish_rounds=a.polish_rounds,
+        **{name: getattr(a, name) for name in FIT_STEP_OPTIONS},
     )
     try:
         run_workflow(a.recordings, a.out, a.test, opts)

@@ -154,6 +154,25 @@ def copy_config(cfg: Config) -> Config:
     return {j: {e: dict(v) for e, v in ej.items()} for j, ej in cfg.items()}
 
 
+def _u_of(cfg: Config, pl) -> np.ndarray:
+    """The optimizer's coordinates of `cfg`'s free parameters `pl` (params_of): log or linear."""
+    return np.array([_to_u(p, cfg[jn][e][p.name], s) for jn, e, p, s in pl])
+
+
+def _set_u(cfg: Config, pl, u: np.ndarray, data: Dataset, scales: list[Scales]) -> None:
+    """`cfg`'s free parameters from coordinates `u`, then projected onto their bounds."""
+    for (jn, e, p, s), uv in zip(pl, u, strict=True):
+        cfg[jn][e][p.name] = _from_u(p, uv, s)
+    project(cfg, data, scales)
+
+
+def _u_gradient(grads: dict, cfg: Config, pl) -> np.ndarray:
+    """d objective / d u from the per-parameter gradients Problem.evaluate gives (chain rule through
+    the log or linear coordinate)."""
+    g = np.array([grads.get(jn, {}).get(e, {}).get(p.name, 0.0) for jn, e, p, s in pl])
+    return g * np.array([cfg[jn][e][p.name] if p.log else p.scale(s) for jn, e, p, s in pl])
+
+
 def refine(problem: Problem, configs: list[Config], iters: int = 20) -> tuple[np.ndarray, np.ndarray]:
     """Segment SSEs (C, S) after fitting each segment's initial velocities with the model fixed:
     the model is scored, not the noise of a differentiated encoder."""
@@ -247,8 +266,7 @@ def fit(
     configs = [c for _, c in chosen]
     owners = [ci for ci, _ in chosen]
     plist = [params_of(candidates[ci][0], data, scales) for ci in owners]
-    to_u = lambda cfg, pl: np.array([_to_u(p, cfg[jn][e][p.name], s) for jn, e, p, s in pl])  # noqa: E731
-    u = [to_u(cfg, pl) for cfg, pl in zip(configs, plist, strict=True)]
+    u = [_u_of(cfg, pl) for cfg, pl in zip(configs, plist, strict=True)]
     adams = [Adam(x.shape, lr) for x in u]
     x0 = np.zeros(problem.state_shape(len(configs)))
     adam_x = Adam(x0.shape, problem.state_step())
@@ -258,10 +276,8 @@ def fit(
     lr_scale = np.ones(len(configs))
     for it in range(iters + 1):
         for k, (cfg, pl) in enumerate(zip(configs, plist, strict=True)):
-            for (jn, e, p, s), uv in zip(pl, u[k], strict=True):
-                cfg[jn][e][p.name] = _from_u(p, uv, s)
-            project(cfg, data, scales)
-            u[k] = to_u(cfg, pl)
+            _set_u(cfg, pl, u[k], data, scales)
+            u[k] = _u_of(cfg, pl)
         sse, grads, gx = problem.evaluate(configs, grad=it < iters, state=x0, seg_weights=seg_w)
         obj = problem.objective(sse)
         seg_w = np.where(np.isfinite(sse), problem.objective_weights(sse), seg_w)
@@ -271,7 +287,7 @@ def fit(
                 best[k] = (float(obj[k]), copy_config(configs[k]))
             elif not np.isfinite(obj[k]) and best[k][1] is not None:
                 configs[k] = copy_config(best[k][1])
-                u[k] = to_u(configs[k], plist[k])
+                u[k] = _u_of(configs[k], plist[k])
                 lr_scale[k] *= 0.5
         if it == iters:
             break
@@ -279,9 +295,7 @@ def fit(
         for k, pl in enumerate(plist):
             if not len(pl) or not np.isfinite(obj[k]):
                 continue
-            g = np.array([grads[k].get(jn, {}).get(e, {}).get(p.name, 0.0) for jn, e, p, s in pl])
-            dpdu = np.array([configs[k][jn][e][p.name] if p.log else p.scale(s) for jn, e, p, s in pl])
-            u[k] = adams[k].step(u[k], g * dpdu, it, lr_scale[k] * sched)
+            u[k] = adams[k].step(u[k], _u_gradient(grads[k], configs[k], pl), it, lr_scale[k] * sched)
         ok = np.repeat(np.isfinite(obj), rows_per)[:, None, None]
         x0 = np.where(ok, problem.clip_state(adam_x.step(x0, gx, it)), 0.0)
     results = []
@@ -330,18 +344,13 @@ def _polish_params(problem: Problem, results: list[FitResult], scales, x: np.nda
     data = problem.data
     configs = [copy_config(r.config) for r in results]
     plist = [params_of(r.effects, data, scales) for r in results]
-    u = [
-        np.array([_to_u(p, c[jn][e][p.name], s) for jn, e, p, s in pl])
-        for c, pl in zip(configs, plist, strict=True)
-    ]
+    u = [_u_of(c, pl) for c, pl in zip(configs, plist, strict=True)]
     adams = [Adam(v.shape, POLISH_LR) for v in u]
     best = [(np.inf, None) for _ in configs]
     seg_w = None
     for it in range(POLISH_ITERS + 1):
         for k, (cfg, pl) in enumerate(zip(configs, plist, strict=True)):
-            for (jn, e, p, s), uv in zip(pl, u[k], strict=True):
-                cfg[jn][e][p.name] = _from_u(p, uv, s)
-            project(cfg, data, scales)
+            _set_u(cfg, pl, u[k], data, scales)
         if seg_w is None:  # the objective's gradient weighs each segment by its own error: forward first
             seg_w = problem.objective_weights(problem.evaluate(configs, state=x)[0])
         sse, grads, _ = problem.evaluate(configs, grad=it < POLISH_ITERS, state=x, seg_weights=seg_w)
@@ -354,9 +363,7 @@ def _polish_params(problem: Problem, results: list[FitResult], scales, x: np.nda
         for k, pl in enumerate(plist):
             if not len(pl) or not np.isfinite(obj[k]):
                 continue
-            g = np.array([grads[k].get(jn, {}).get(e, {}).get(p.name, 0.0) for jn, e, p, s in pl])
-            dpdu = np.array([configs[k][jn][e][p.name] if p.log else p.scale(s) for jn, e, p, s in pl])
-            u[k] = adams[k].step(u[k], g * dpdu, it)
+            u[k] = adams[k].step(u[k], _u_gradient(grads[k], configs[k], pl), it)
         seg_w = np.where(np.isfinite(sse), problem.objective_weights(sse), seg_w)
     out = []
     for r, (obj_k, cfg) in zip(results, best, strict=True):

@@ -65,9 +65,8 @@ class Engine:
     problem: Callable[[list[Segment], float], Any]
     fit: Callable[..., list[FitResult]]  # (problem, candidates, scales, iters=, lr=)
     refine: Callable[[Any, list[Config]], tuple[np.ndarray, np.ndarray]]
-    polish: Callable[..., list[FitResult]] | None = (
-        None  # (problem, results, scales, rounds): fit.polish_fits
-    )
+    # (problem, results, scales, rounds): fit.polish_fits; None where the engine has no polish
+    polish: Callable[..., list[FitResult]] | None = None
 
 
 def significance(seg_a: np.ndarray, seg_b: np.ndarray, eps2: float) -> tuple[float, float]:

@@ -123,6 +123,30 @@ class Options:
     change by it. The MuJoCo fitting simulator (Levenberg-Marquardt, no offsets) has no polish."""
 
 
+FIT_STEP_OPTIONS = ("state_step_scale", "polish_rounds")
+"""The Options of the fit's steps both command lines (scripts/sim2real_gap.py, sim2real_benchmark.py)
+take, as --state-step-scale and --polish-rounds (add_fit_step_arguments)."""
+
+
+def add_fit_step_arguments(ap) -> None:
+    """--state-step-scale and --polish-rounds on an argparse parser, defaults from Options; the parsed
+    values are `{name: getattr(args, name) for name in FIT_STEP_OPTIONS}`."""
+    d = Options()
+    ap.add_argument(
+        "--state-step-scale",
+        type=float,
+        default=d.state_step_scale,
+        help="scale of the Adam step of the segments' initial-velocity offsets (Options.state_step_scale)",
+    )
+    ap.add_argument(
+        "--polish-rounds",
+        type=int,
+        default=d.polish_rounds,
+        help="offset / parameter alternations on the named model after selection "
+        "(Options.polish_rounds; 0: none)",
+    )
+
+
 class OptionError(ValueError):
     """A bad option value: the message names the option (and its command-line flag)."""
 
