@@ -136,12 +136,14 @@ class PPO:
 
     @property
     def learning_rate(self) -> float:
-        """The current learning rate of actor and critics (a host read of the device value)."""
-        return float(self._lr)
+        """The current learning rate of actor and critics (with lr_on_device, a host read of the device
+        value; else the Python float of the groups, no device work: host_lr stays the old update)."""
+        return float(self.optimizer.param_groups[0]["lr"])
 
     @learning_rate.setter
     def learning_rate(self, value: float) -> None:
-        self._lr.fill_(float(value))
+        if self.cfg.lr_on_device:
+            self._lr.fill_(float(value))
         for g in self.optimizer.param_groups:
             g["lr"] = self._lr if self.cfg.lr_on_device else float(value)
 
@@ -158,7 +160,7 @@ class PPO:
             up = (lr * 1.5).clamp(max=cfg.max_learning_rate)
             lr.copy_(torch.where(kl_mean > hi, down, torch.where(kl_mean < lo, up, lr)))
             return
-        kl, lr = kl_mean.item(), self.learning_rate  # the host syncs lr_on_device avoids
+        kl, lr = kl_mean.item(), self.learning_rate  # the host sync lr_on_device avoids
         if kl > hi:
             self.learning_rate = max(cfg.min_learning_rate, lr / 1.5)
         elif kl < lo:
