@@ -17,6 +17,8 @@ Variants (each a fresh copy of the checkpoint's PPO, one change each; `--variant
   host_lr        PPOConfig.lr_on_device off: rsl_rl's Python-float rate set from kl.item() after every
                  mini-batch, unfused Adam (the update before; what the host sync costs)
   bf16           the update under torch.autocast(bfloat16) (matrix products and activations in bf16)
+  graph          PPOConfig.cuda_graph on (CUDA): each mini-batch step one replayed CUDA graph
+                 (helom/rl/update_graph.py); the row's update_mode says whether it ran as one
   fixed_lr       schedule "fixed": no KL read back to the host per mini-batch (what that sync costs)
   no_l2c2        L2C2 off: the share of the smoothness loss's extra forward passes
   no_tf32        PPOConfig.tf32 off (CUDA): what TF32 buys
@@ -47,7 +49,7 @@ if str(ROOT) not in sys.path:
 from helom.rl import PPO, ActorCritic, RunnerConfig, config_from_dict  # noqa: E402
 from helom.rl.checkpoint_io import CheckpointError, load_checkpoint, model_obs_dims  # noqa: E402
 
-VARIANTS = ("baseline", "host_lr", "bf16", "fixed_lr", "no_l2c2", "no_tf32")
+VARIANTS = ("baseline", "host_lr", "graph", "bf16", "fixed_lr", "no_l2c2", "no_tf32")
 
 
 def load_run(path: Path) -> tuple[RunnerConfig, dict, dict[str, int], int]:
@@ -81,6 +83,8 @@ def make_ppo(
         ppo_cfg.schedule = "fixed"
     elif variant == "host_lr":
         ppo_cfg.lr_on_device = False
+    elif variant == "graph":
+        ppo_cfg.cuda_graph = True
     elif variant == "no_l2c2":
         l2c2.enabled = False
     elif variant == "no_tf32":
@@ -194,6 +198,7 @@ def main(argv: list[str] | None = None) -> None:
                 "update_s_all": secs,
                 "mini_batch_ms": 1e3 * statistics.median(secs) / n_mb,
                 "mini_batches": n_mb,
+                "update_mode": ppo.update_mode,
             }
         )
         del ppo

@@ -34,6 +34,12 @@ class PPOConfig:
     from the mini-batch's KL: no host sync per mini-batch. False: rsl_rl's way, a Python float set from
     `kl.item()` after every mini-batch (unfused Adam). The same schedule either way; on the H200 the
     read-back was 17 % of a planner update (docs/PERFORMANCE.md, the PPO update)."""
+    cuda_graph: bool = False
+    """On CUDA, run each mini-batch step (gather, forward, losses, backward, gradient clips, Adam, the
+    rate's adaptation) as one replayed CUDA graph (helom/rl/update_graph.py): the update's launches
+    from the host go away. Needs lr_on_device with the adaptive schedule, and no torch.distributed
+    (eager there). The same update up to the order of L2C2's random draws; off until measured on a GPU
+    (scripts/bench_update.py's `graph` variant, docs/PERFORMANCE.md)."""
     clip_param: float = 0.2
     """PPO ratio clip epsilon; also the value-clipping range."""
     gamma: float = 0.99

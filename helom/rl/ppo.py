@@ -11,7 +11,8 @@ from torch import nn
 from .config import EstimatorConfig, L2C2Config, PPOConfig
 from .estimator import DreamWaQEstimator
 from .models import ActorCritic, gaussian_entropy, gaussian_kl, gaussian_log_prob
-from .storage import RolloutStorage, normalize_per_critic
+from .storage import Batch, RolloutStorage, normalize_per_critic
+from .update_graph import GraphedMiniBatchStep
 
 
 def _masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
@@ -115,15 +116,30 @@ class PPO:
         # the learning rate the optimizer reads: with lr_on_device this very tensor (never rebound, so the
         # adaptive schedule updates it in place and a captured step would see it); else a float per group
         self._lr = torch.tensor(float(cfg.learning_rate), device=device)
+        if cfg.cuda_graph and cfg.schedule == "adaptive" and not cfg.lr_on_device:
+            raise ValueError(
+                "PPOConfig.cuda_graph with the adaptive schedule needs lr_on_device: a graph bakes a "
+                "Python-float learning rate in at its capture"
+            )
+        # a captured step must find Adam's step counts on the device (capturable)
+        self._graphable = cfg.cuda_graph and device.type == "cuda"
         if cfg.lr_on_device:
-            self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=self._lr, fused=True)
+            self.optimizer = torch.optim.Adam(
+                actor_critic.parameters(), lr=self._lr, fused=True, capturable=self._graphable
+            )
         else:
-            self.optimizer = torch.optim.Adam(actor_critic.parameters(), lr=cfg.learning_rate)
+            self.optimizer = torch.optim.Adam(
+                actor_critic.parameters(), lr=cfg.learning_rate, capturable=self._graphable
+            )
         self.estimator_optimizer = (
-            torch.optim.Adam(estimator.parameters(), lr=self.estimator_cfg.learning_rate)
+            torch.optim.Adam(
+                estimator.parameters(), lr=self.estimator_cfg.learning_rate, capturable=self._graphable
+            )
             if estimator is not None
             else None
         )
+        self._graph: GraphedMiniBatchStep | None = None
+        self._graph_sums: dict[str, torch.Tensor] = {}  # the captured step adds its losses into these
         weights = [c.advantage_weight for c in actor_critic.critic_specs]
         self.advantage_weights = torch.tensor(weights, device=device)
         self.storage: RolloutStorage | None = None
@@ -133,6 +149,13 @@ class PPO:
     @property
     def device(self) -> torch.device:
         return self.advantage_weights.device
+
+    @property
+    def update_mode(self) -> str:
+        """How the last update ran its mini-batch steps: "graph" (replayed CUDA graph, PPOConfig.cuda_graph)
+        or "eager" (also after a capture that failed, or before the first update)."""
+        g = self._graph
+        return "graph" if g is not None and g.mode == "graph" and g.graph is not None else "eager"
 
     @property
     def learning_rate(self) -> float:
@@ -185,6 +208,7 @@ class PPO:
             extra_dim=extra,
             history_shape=hist,
         )
+        self._graph, self._graph_sums = None, {}  # a captured step reads the old buffers
 
     # ----------------------------------------------------------------------------------------- rollout
     def estimator_input(self, history: torch.Tensor) -> torch.Tensor:
@@ -263,99 +287,26 @@ class PPO:
         cfg = self.cfg
         ac = self.actor_critic
         st = self.storage
-        a_key = ac.actor_obs_key
-        sums: dict[str, torch.Tensor] = {}
-
-        def acc(name: str, value: torch.Tensor) -> None:
-            v = value.detach()
-            sums[name] = sums[name] + v if name in sums else v
-
         n_updates = 0
-        for batch in st.mini_batch_generator(cfg.num_mini_batches, cfg.num_learning_epochs):
-            adv = batch.advantages
-            if cfg.normalize_advantage_per_mini_batch:
-                adv = normalize_per_critic(adv)
-            advantage = (adv * self.advantage_weights).sum(-1)
-
-            if self.l2c2.enabled:
-                # s_t and L2C2's s_bar in one pass per network (forward_with_virtual)
-                u = torch.rand(batch.obs[a_key].shape[0], 1, device=batch.obs[a_key].device)
-                bar = l2c2_virtual_obs(batch.obs, batch.next_obs, ac.obs_keys, u)
-                mean, values, mean_bar, values_bar = forward_with_virtual(
-                    ac, batch.obs, bar, batch.actor_extra
-                )
-            else:
-                mean = ac.action_mean(batch.obs[a_key], batch.actor_extra)
-                values = ac.values(batch.obs)
-            log_std = ac.actor.log_std
-            std = log_std.exp().expand_as(mean)
-            log_prob = gaussian_log_prob(batch.actions, mean, log_std)
-            entropy = gaussian_entropy(log_std, mean.shape[:-1])
-
-            with torch.no_grad():
-                kl_mean = gaussian_kl(batch.old_mean, batch.old_std, mean, std).mean()
-                if self.distributed is not None:
-                    kl_mean = self.distributed.mean(kl_mean)  # same lr on every rank
-            if cfg.schedule == "adaptive" and cfg.desired_kl > 0:
-                self._adapt_learning_rate(kl_mean)
-
-            ratio = torch.exp(log_prob - batch.old_log_prob)
-            surrogate = -advantage * ratio
-            surrogate_clipped = -advantage * ratio.clamp(1.0 - cfg.clip_param, 1.0 + cfg.clip_param)
-            surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
-
-            if cfg.use_clipped_value_loss:
-                v_clipped = batch.values + (values - batch.values).clamp(-cfg.clip_param, cfg.clip_param)
-                per_critic = torch.max(
-                    (values - batch.returns).square(), (v_clipped - batch.returns).square()
-                )
-            else:
-                per_critic = (values - batch.returns).square()
-            value_losses = per_critic.mean(0)  # (K,)
-            value_loss = value_losses.sum()
-
-            loss = surrogate_loss + cfg.value_loss_coef * value_loss - cfg.entropy_coef * entropy.mean()
-
-            if self.l2c2.enabled:
-                L_smooth, D_pi, D_V = l2c2_distances(
-                    mean, mean_bar, values, values_bar, ~batch.dones, self.l2c2.lambda_pi, self.l2c2.lambda_V
-                )
-                loss = loss + L_smooth
-                acc("L_smooth", L_smooth)
-                acc("L_smooth_pi", D_pi)
-                acc("L_smooth_V", D_V)
-
-            self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            if self.distributed is not None:
-                self.distributed.average_gradients(ac.parameters())
-            nn.utils.clip_grad_norm_(ac.actor.parameters(), cfg.max_grad_norm)
-            nn.utils.clip_grad_norm_(ac.critics.parameters(), cfg.max_grad_norm)
-            self.optimizer.step()
-
-            acc("surrogate", surrogate_loss)
-            acc("value", value_loss)
-            for name, vl in zip(ac.critic_names, value_losses, strict=True):
-                acc(f"value_{name}", vl)
-            acc("entropy", entropy.mean())
-            acc("kl", kl_mean)
-
-            if self.estimator is not None:
-                est = self.estimator.loss(
-                    self.estimator_input(batch.history),
-                    ac.normalize(a_key, batch.next_obs[a_key]),
-                    batch.obs[self.estimator_target_key],
-                    ~batch.dones,
-                )
-                self.estimator_optimizer.zero_grad(set_to_none=True)
-                est["estimator"].backward()
-                if self.distributed is not None:
-                    self.distributed.average_gradients(self.estimator.parameters())
-                nn.utils.clip_grad_norm_(self.estimator.parameters(), self.estimator_cfg.max_grad_norm)
-                self.estimator_optimizer.step()
-                for k, v in est.items():
-                    acc(k, v)
-            n_updates += 1
+        indices = st.mini_batch_indices(cfg.num_mini_batches, cfg.num_learning_epochs)
+        if self._graphable and self.distributed is None:
+            sums = self._graph_sums
+            for v in sums.values():
+                v.zero_()  # in place: the captured step adds into these very tensors
+            for idx in indices:
+                if self._graph is None:
+                    self._graph = GraphedMiniBatchStep(
+                        lambda i: self._mini_batch_step(st.batch_at(i), self._graph_sums),
+                        idx.numel(),
+                        self.device,
+                    )
+                self._graph(idx)
+                n_updates += 1
+        else:
+            sums = {}
+            for idx in indices:
+                self._mini_batch_step(st.batch_at(idx), sums)
+                n_updates += 1
 
         # Statistics change only here, after the update, so the rollout and the update above saw the same
         # normalization and the PPO ratio is exact.
@@ -370,6 +321,99 @@ class PPO:
         out = dict(zip(names, means, strict=True))
         out["learning_rate"] = self.learning_rate
         return out
+
+    def _mini_batch_step(self, batch: Batch, sums: dict[str, torch.Tensor]) -> None:
+        """One PPO (and estimator) gradient step on `batch`, its losses added into `sums` (in place once
+        there: the CUDA graph of this step, update_graph.py, keeps adding into the same tensors)."""
+        cfg = self.cfg
+        ac = self.actor_critic
+        a_key = ac.actor_obs_key
+
+        def acc(name: str, value: torch.Tensor) -> None:
+            if name in sums:
+                sums[name].add_(value.detach())
+            else:
+                sums[name] = value.detach().clone()
+
+        adv = batch.advantages
+        if cfg.normalize_advantage_per_mini_batch:
+            adv = normalize_per_critic(adv)
+        advantage = (adv * self.advantage_weights).sum(-1)
+
+        if self.l2c2.enabled:
+            # s_t and L2C2's s_bar in one pass per network (forward_with_virtual)
+            u = torch.rand(batch.obs[a_key].shape[0], 1, device=batch.obs[a_key].device)
+            bar = l2c2_virtual_obs(batch.obs, batch.next_obs, ac.obs_keys, u)
+            mean, values, mean_bar, values_bar = forward_with_virtual(ac, batch.obs, bar, batch.actor_extra)
+        else:
+            mean = ac.action_mean(batch.obs[a_key], batch.actor_extra)
+            values = ac.values(batch.obs)
+        log_std = ac.actor.log_std
+        std = log_std.exp().expand_as(mean)
+        log_prob = gaussian_log_prob(batch.actions, mean, log_std)
+        entropy = gaussian_entropy(log_std, mean.shape[:-1])
+
+        with torch.no_grad():
+            kl_mean = gaussian_kl(batch.old_mean, batch.old_std, mean, std).mean()
+            if self.distributed is not None:
+                kl_mean = self.distributed.mean(kl_mean)  # same lr on every rank
+        if cfg.schedule == "adaptive" and cfg.desired_kl > 0:
+            self._adapt_learning_rate(kl_mean)
+
+        ratio = torch.exp(log_prob - batch.old_log_prob)
+        surrogate = -advantage * ratio
+        surrogate_clipped = -advantage * ratio.clamp(1.0 - cfg.clip_param, 1.0 + cfg.clip_param)
+        surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
+
+        if cfg.use_clipped_value_loss:
+            v_clipped = batch.values + (values - batch.values).clamp(-cfg.clip_param, cfg.clip_param)
+            per_critic = torch.max((values - batch.returns).square(), (v_clipped - batch.returns).square())
+        else:
+            per_critic = (values - batch.returns).square()
+        value_losses = per_critic.mean(0)  # (K,)
+        value_loss = value_losses.sum()
+
+        loss = surrogate_loss + cfg.value_loss_coef * value_loss - cfg.entropy_coef * entropy.mean()
+
+        if self.l2c2.enabled:
+            L_smooth, D_pi, D_V = l2c2_distances(
+                mean, mean_bar, values, values_bar, ~batch.dones, self.l2c2.lambda_pi, self.l2c2.lambda_V
+            )
+            loss = loss + L_smooth
+            acc("L_smooth", L_smooth)
+            acc("L_smooth_pi", D_pi)
+            acc("L_smooth_V", D_V)
+
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.distributed is not None:
+            self.distributed.average_gradients(ac.parameters())
+        nn.utils.clip_grad_norm_(ac.actor.parameters(), cfg.max_grad_norm)
+        nn.utils.clip_grad_norm_(ac.critics.parameters(), cfg.max_grad_norm)
+        self.optimizer.step()
+
+        acc("surrogate", surrogate_loss)
+        acc("value", value_loss)
+        for name, vl in zip(ac.critic_names, value_losses, strict=True):
+            acc(f"value_{name}", vl)
+        acc("entropy", entropy.mean())
+        acc("kl", kl_mean)
+
+        if self.estimator is not None:
+            est = self.estimator.loss(
+                self.estimator_input(batch.history),
+                ac.normalize(a_key, batch.next_obs[a_key]),
+                batch.obs[self.estimator_target_key],
+                ~batch.dones,
+            )
+            self.estimator_optimizer.zero_grad(set_to_none=True)
+            est["estimator"].backward()
+            if self.distributed is not None:
+                self.distributed.average_gradients(self.estimator.parameters())
+            nn.utils.clip_grad_norm_(self.estimator.parameters(), self.estimator_cfg.max_grad_norm)
+            self.estimator_optimizer.step()
+            for k, v in est.items():
+                acc(k, v)
 
     # ----------------------------------------------------------------------------------- checkpointing
     def state_dict(self) -> dict:
@@ -402,8 +446,13 @@ class PPO:
             # load_state_dict takes every group option from the saved groups, "fused" too: say this
             # optimizer's own, else a fused step would silently run unfused
             fused = True if self.cfg.lr_on_device else None
-            opt["param_groups"] = [dict(g, fused=fused, foreach=None) for g in opt["param_groups"]]
+            mine = {"fused": fused, "foreach": None, "capturable": self._graphable}
+            opt["param_groups"] = [dict(g, **mine) for g in opt["param_groups"]]
             self.optimizer.load_state_dict(opt)
             self.learning_rate = sd["learning_rate"]  # and the groups read self._lr again
             if self.estimator is not None:
-                self.estimator_optimizer.load_state_dict(sd["estimator_optimizer"])
+                est = dict(sd["estimator_optimizer"])
+                est["param_groups"] = [dict(g, capturable=self._graphable) for g in est["param_groups"]]
+                self.estimator_optimizer.load_state_dict(est)
+        # new optimizer state tensors: a captured step would still write the old ones
+        self._graph, self._graph_sums = None, {}

@@ -169,42 +169,46 @@ class RolloutStorage:
 
     def mini_batch_generator(self, num_mini_batches: int, num_epochs: int) -> Iterator[Batch]:
         """Shuffled flat mini-batches, a fresh permutation per epoch (global torch RNG: resume is exact)."""
-        T, N = self.num_steps, self.num_envs
-        B = T * N
+        for idx in self.mini_batch_indices(num_mini_batches, num_epochs):
+            yield self.batch_at(idx)
+
+    def mini_batch_indices(self, num_mini_batches: int, num_epochs: int) -> Iterator[torch.Tensor]:
+        """The flat sample indices of each mini-batch (`batch_at`), all of one size: a permutation of the
+        T * N samples per epoch, split into num_mini_batches (a remainder of the split is left out)."""
+        B = self.num_steps * self.num_envs
         mb = B // num_mini_batches
         if mb < 1:
             raise ValueError(
                 f"RolloutStorage: {B} samples cannot be split into {num_mini_batches} mini-batches"
             )
-
-        def flat(x: torch.Tensor) -> torch.Tensor:
-            return x.reshape(B, *x.shape[2:])
-
-        obs = {k: flat(v[:T]) for k, v in self.obs.items()}
-        next_obs = {k: flat(v[1:]) for k, v in self.obs.items()}
-        fields = {
-            "actions": flat(self.actions),
-            "values": flat(self.values),
-            "returns": flat(self.returns),
-            "advantages": flat(self.advantages),
-            "old_log_prob": flat(self.log_prob),
-            "old_mean": flat(self.mean),
-            "old_std": flat(self.std),
-            "dones": flat(self.dones),
-        }
-        extra = flat(self.actor_extra) if self.actor_extra is not None else None
-        history = flat(self.history) if self.history is not None else None
         for _ in range(num_epochs):
             perm = torch.randperm(B, device=self.device)
             for i in range(num_mini_batches):
-                idx = perm[i * mb : (i + 1) * mb]
-                yield Batch(
-                    obs={k: v[idx] for k, v in obs.items()},
-                    next_obs={k: v[idx] for k, v in next_obs.items()},
-                    actor_extra=extra[idx] if extra is not None else None,
-                    history=history[idx] if history is not None else None,
-                    **{k: v[idx] for k, v in fields.items()},
-                )
+                yield perm[i * mb : (i + 1) * mb]
+
+    def batch_at(self, idx: torch.Tensor) -> Batch:
+        """The samples `idx` of the flattened (T * N) rollout, gathered from the buffers (no host work:
+        a CUDA graph of the update captures it with `idx` a static tensor)."""
+        T, N = self.num_steps, self.num_envs
+        B = T * N
+
+        def at(x: torch.Tensor) -> torch.Tensor:
+            return x.reshape(B, *x.shape[2:])[idx]
+
+        return Batch(
+            obs={k: at(v[:T]) for k, v in self.obs.items()},
+            next_obs={k: at(v[1:]) for k, v in self.obs.items()},
+            actions=at(self.actions),
+            values=at(self.values),
+            returns=at(self.returns),
+            advantages=at(self.advantages),
+            old_log_prob=at(self.log_prob),
+            old_mean=at(self.mean),
+            old_std=at(self.std),
+            dones=at(self.dones),
+            actor_extra=at(self.actor_extra) if self.actor_extra is not None else None,
+            history=at(self.history) if self.history is not None else None,
+        )
 
 
 def normalize_per_critic(adv: torch.Tensor) -> torch.Tensor:

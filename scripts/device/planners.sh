@@ -69,6 +69,16 @@ common="$common --env friction_combine=${FRICTION:-average}"
 # SNAPSHOTS=1: export the policy every CHUNK (50) iterations into the run's snapshots/, for
 # scripts/push_vs_time.py on the warm machine (the snapshot to report, picked on validation episodes)
 [ -n "${SNAPSHOTS:-}" ] && common="$common --snapshots"
+# PPOConfig.lr_on_device (a fused Adam reading a 0-d CUDA tensor as its rate): a few seconds' check that
+# this torch build steps one, else the run falls back to the host-float rate instead of failing the call
+if ! python -c "
+import torch
+p = torch.nn.Parameter(torch.ones(4, device='cuda')); lr = torch.tensor(1e-3, device='cuda')
+o = torch.optim.Adam([p], lr=lr, fused=True); p.sum().backward(); o.step(); lr.mul_(1.5); o.step()
+torch.cuda.synchronize(); assert torch.isfinite(p).all()" 2>&1 | tail -3; then
+  echo "lr_on_device: this torch's fused Adam does not step with a device-tensor rate; training with the host rate"
+  common="$common --set runner.ppo.lr_on_device=false"
+fi
 runs=()
 for k in "${planners[@]}"; do
   case $k in

@@ -26,13 +26,15 @@ except ImportError:
 DEV = "cuda"
 
 
-def _controller(seed: int = 0, num_envs: int = 256) -> OnPolicyRunner:
+def _controller(seed: int = 0, num_envs: int = 256, cuda_graph: bool = False) -> OnPolicyRunner:
     cfg = shrink(controller_config(seed=seed))
+    cfg.ppo.cuda_graph = cuda_graph
     return OnPolicyRunner(PointMassEnv(num_envs, device=DEV, seed=seed), cfg)
 
 
-def _planner(seed: int = 0, num_envs: int = 256) -> OnPolicyRunner:
+def _planner(seed: int = 0, num_envs: int = 256, cuda_graph: bool = False) -> OnPolicyRunner:
     cfg = shrink(planner_config([CriticConfig("tracking"), CriticConfig("effort")], seed=seed))
+    cfg.ppo.cuda_graph = cuda_graph
     return OnPolicyRunner(
         PointMassEnv(num_envs, device=DEV, seed=seed, observe_velocity=True, reward_groups=2), cfg
     )
@@ -94,6 +96,40 @@ def test_cuda_nan_guard():
         assert "obs['policy']" in str(e), str(e)
     else:
         raise AssertionError("NaN guard did not raise")
+
+
+def test_cuda_graph_update_matches_eager():
+    """PPOConfig.cuda_graph: the mini-batch steps replayed as one CUDA graph train as the eager steps do
+    (controller with its estimator, planner with two critics and L2C2, whose random draws happen inside
+    the captured step), and the capture did not fall back. TF32 off on both sides: TF32 products of
+    two GEMM algorithms (cuBLAS may pick others under capture) differ by ~1e-3 relative, fp32 ones by
+    rounding. After 1 iteration (the same rollout, one update: warm-up steps, capture, replays) and 3."""
+    for make in (_controller, _planner):
+        for iterations in (1, 3):
+            runs = []
+            for graph in (False, True):  # built and trained in turn: the runner seeds the global RNGs
+                r = make(cuda_graph=graph)
+                r.alg.cfg.tf32 = False
+                m = r.learn(iterations)
+                runs.append((r, m))
+            (eager, m_eager), (graphed, m_graph) = runs
+            where = f"{make.__name__}, {iterations} iteration(s)"
+            assert eager.alg.update_mode == "eager" and graphed.alg.update_mode == "graph", where
+            a, b = _params(eager), _params(graphed)
+            diff = {k: (b[k].double() - a[k].double()).abs().max().item() for k in a}
+            worst = max(diff, key=diff.get)
+            scale = a[worst].double().abs().max().item()
+            for k in a:
+                torch.testing.assert_close(
+                    b[k],
+                    a[k],
+                    rtol=1e-4,
+                    atol=1e-5,
+                    msg=f"{where}: {k}; worst {worst} {diff[worst]:.3g} of {scale:.3g}",
+                )
+            for key in ("Loss/surrogate", "Loss/value", "Train/mean_reward"):
+                x, y = m_eager[-1].get(key), m_graph[-1].get(key)
+                assert x is not None and abs(x - y) <= 1e-4 * max(1.0, abs(x)), f"{where} {key}: {x} vs {y}"
 
 
 def _throughput() -> None:

@@ -64,8 +64,10 @@ def test_training_as_before(name):
     assert run_now.pop("max_iterations") == int(args[args.index("--iterations") + 1])
     run_before.pop("max_iterations")
     # PPOConfig.tf32 came after the record; it acts on CUDA only, so the CPU run above is unchanged.
-    # PPOConfig.lr_on_device too: the same schedule on the device, and the metrics above still match.
-    run_now["ppo"] = {k: v for k, v in run_now["ppo"].items() if k not in ("tf32", "lr_on_device")}
+    # PPOConfig.lr_on_device too: the same schedule on the device, and the metrics above still match;
+    # PPOConfig.cuda_graph (CUDA only, off by default) likewise.
+    added = ("tf32", "lr_on_device", "cuda_graph")
+    run_now["ppo"] = {k: v for k, v in run_now["ppo"].items() if k not in added}
     assert run_now == run_before
     assert now["config"]["env"] == before["config"]["env"]
     # The env record: every field both codes know has the same value (fields other refactors add or
