@@ -309,8 +309,11 @@ def fit(
 
 POLISH_ITERS = 20
 """Adam iterations of each half of a polish round (offsets, then parameters)."""
-POLISH_LR = 0.03
-"""Adam step on log parameters in a polish round (the joint fit's lr is 0.2: it has to travel)."""
+POLISH_LR = 0.01
+"""Adam step on log parameters in a polish round (the joint fit's lr is 0.2: it has to travel; a
+polish starts near the optimum, and on the 16 backlash tuning cases 0.01 ends closer to the truth
+than 0.03: parameters within 10 % 63 -> 64 of 70, no case worse by more than 0.1 point,
+docs/sim2real/README.md section 2)."""
 POLISH_STATE_SCALE = 0.25
 """Scale of Problem.state_step (the offsets' Adam step) in a polish round: at the full step the
 offsets' own fit at the true parameters ends worse than none on tuning seed 868, at 0.25 better
