@@ -38,8 +38,9 @@ class PPOConfig:
     """On CUDA, run each mini-batch step (gather, forward, losses, backward, gradient clips, Adam, the
     rate's adaptation) as one replayed CUDA graph (helom/rl/update_graph.py): the update's launches
     from the host go away. Needs lr_on_device with the adaptive schedule, and no torch.distributed
-    (eager there). The same update up to the order of L2C2's random draws; off until measured on a GPU
-    (scripts/bench_update.py's `graph` variant, docs/PERFORMANCE.md)."""
+    (eager there). On an H200 a 16384-env planner update took 0.156 s against 0.239 s eager
+    (scripts/bench_update.py's `graph` variant, docs/PERFORMANCE.md); off until its GPU test
+    (tests/rl/test_rl_cuda.py::test_cuda_graph_update_matches_eager: the same training as eager) passes."""
     clip_param: float = 0.2
     """PPO ratio clip epsilon; also the value-clipping range."""
     gamma: float = 0.99

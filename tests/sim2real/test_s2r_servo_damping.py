@@ -94,5 +94,6 @@ def test_servo_damping_recovered_with_servo_off_segments(tmp_path):
     # the written model: the servo's kv grew by kd; the joint has no damping
     (path,) = rep["updated_models"].values()
     m = mujoco.MjModel.from_xml_path(path)
-    assert -m.actuator_biasprm[0, 2] == pytest.approx(KV + rep["effects"][0]["params"]["kd"])
+    # (MuJoCo's XML writer keeps 6 significant digits: 0.14999038... is written 0.14999)
+    assert -m.actuator_biasprm[0, 2] == pytest.approx(KV + rep["effects"][0]["params"]["kd"], rel=1e-5)
     assert m.dof_damping[0] == 0.0
