@@ -287,26 +287,22 @@ class PPO:
         cfg = self.cfg
         ac = self.actor_critic
         st = self.storage
-        n_updates = 0
-        indices = st.mini_batch_indices(cfg.num_mini_batches, cfg.num_learning_epochs)
         if self._graphable and self.distributed is None:
             sums = self._graph_sums
             for v in sums.values():
                 v.zero_()  # in place: the captured step adds into these very tensors
-            for idx in indices:
-                if self._graph is None:
-                    self._graph = GraphedMiniBatchStep(
-                        lambda i: self._mini_batch_step(st.batch_at(i), self._graph_sums),
-                        idx.numel(),
-                        self.device,
-                    )
-                self._graph(idx)
-                n_updates += 1
+            if self._graph is None:
+                self._graph = GraphedMiniBatchStep(
+                    lambda i: self._mini_batch_step(st.batch_at(i), sums), self.device
+                )
+            step = self._graph
         else:
             sums = {}
-            for idx in indices:
-                self._mini_batch_step(st.batch_at(idx), sums)
-                n_updates += 1
+            step = lambda i: self._mini_batch_step(st.batch_at(i), sums)  # noqa: E731
+        n_updates = 0
+        for idx in st.mini_batch_indices(cfg.num_mini_batches, cfg.num_learning_epochs):
+            step(idx)
+            n_updates += 1
 
         # Statistics change only here, after the update, so the rollout and the update above saw the same
         # normalization and the PPO ratio is exact.

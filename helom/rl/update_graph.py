@@ -28,14 +28,14 @@ import torch
 class GraphedMiniBatchStep:
     """`step(idx)` runs `fn(idx)`: eagerly for the first `warmup` calls, then captured once and replayed."""
 
-    def __init__(
-        self, fn: Callable[[torch.Tensor], None], batch_size: int, device: torch.device, warmup: int = 2
-    ) -> None:
-        """fn(idx): one whole training step on the samples idx (long, (batch_size,)); it must not sync
-        with the host, rebind the tensors it reads, or depend on anything but idx and device state."""
+    def __init__(self, fn: Callable[[torch.Tensor], None], device: torch.device, warmup: int = 2) -> None:
+        """fn(idx): one whole training step on the samples idx (long, the same size every call); it
+        must not sync with the host, rebind the tensors it reads, or depend on anything but idx and
+        device state."""
         self.fn = fn
         self.device = torch.device(device)
-        self.idx = torch.zeros(batch_size, dtype=torch.long, device=self.device)
+        self.idx: torch.Tensor | None = None
+        """The static index tensor the captured step reads (a copy of the first call's idx)."""
         self.warmup = int(warmup)
         self.calls = 0
         self.graph: torch.cuda.CUDAGraph | None = None
@@ -46,7 +46,10 @@ class GraphedMiniBatchStep:
         if self.mode == "eager":
             self.fn(idx)
             return
-        self.idx.copy_(idx)
+        if self.idx is None:
+            self.idx = idx.clone()
+        else:
+            self.idx.copy_(idx)
         if self.graph is not None:
             self.graph.replay()
             return

@@ -313,7 +313,7 @@ POLISH_LR = 0.01
 """Adam step on log parameters in a polish round (the joint fit's lr is 0.2: it has to travel; a
 polish starts near the optimum, and on the 16 backlash tuning cases 0.01 ends closer to the truth
 than 0.03: parameters within 10 % 63 -> 64 of 70, no case worse by more than 0.1 point,
-docs/sim2real/README.md section 2)."""
+docs/sim2real/README.md section 3)."""
 POLISH_STATE_SCALE = 0.25
 """Scale of Problem.state_step (the offsets' Adam step) in a polish round: at the full step the
 offsets' own fit at the true parameters ends worse than none on tuning seed 868, at 0.25 better
@@ -389,7 +389,8 @@ def polish_fits(problem: Problem, results: list[FitResult], scales, rounds: int)
     at every iteration, whatever its gradient, so its parameters end where that jitter leaves them:
     on a 2-joint backlash case (tuning seed 868) the truth, offsets refitted, scores -10.04 on the fit
     segments and the fit -9.76, 12 % off in a rotor inertia; two rounds from the fit reach -10.05 and
-    all four parameters within 4 % (docs/sim2real/README.md, section 3). Each fit keeps its
+    all four parameters within 4 % at a parameter step of 0.03, within 3 % at POLISH_LR 0.01
+    (docs/sim2real/README.md, section 3; tests/sim2real/test_s2r_polish.py). Each fit keeps its
     parameters unless a round lowers its objective. The workflow polishes the named model once
     selection is done (selection.Selector.polish), not every fit it compares: polishing every full
     fit of the selection renamed one of 12 tuning cases (129 gained a spurious load friction)."""

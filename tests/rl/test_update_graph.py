@@ -15,7 +15,7 @@ pytestmark = pytest.mark.skipif(torch.cuda.is_available(), reason="the fallback 
 
 def test_failed_capture_falls_back_to_eager_steps():
     seen = []
-    step = GraphedMiniBatchStep(lambda idx: seen.append(idx.clone()), 3, torch.device("cpu"), warmup=0)
+    step = GraphedMiniBatchStep(lambda idx: seen.append(idx.clone()), torch.device("cpu"), warmup=0)
     with pytest.warns(RuntimeWarning, match="capture failed"):
         step(torch.tensor([4, 5, 6]))
     assert step.mode == "eager" and step.graph is None
